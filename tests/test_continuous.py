@@ -386,3 +386,74 @@ def test_kernel_step_batch_writes_what_the_env_reports():
     before = state.positions.copy()
     vec.step(np.array([NE]))
     assert state.positions[0] == pytest.approx(before[0] + 0.5 * kernels.HEADING_UNIT[NE])
+
+
+# --------------------------------------------------------------------------- get_state / set_state
+def _drive(env, actions):
+    return [env.step(a) for a in actions]
+
+
+def test_single_env_state_round_trip_continues_exactly():
+    rng = np.random.default_rng(3)
+    actions = [int(a) for a in rng.integers(0, 8, size=60)]
+    env = ContinuousMaze("four_rooms")
+    env.reset(seed=1)
+    _drive(env, actions[:25])
+    saved = env.get_state()
+    want = _drive(env, actions[25:])
+    fresh = ContinuousMaze("four_rooms")
+    fresh.set_state(saved)
+    got = _drive(fresh, actions[25:])
+    for (o1, r1, te1, tr1, i1), (o2, r2, te2, tr2, i2) in zip(want, got, strict=True):
+        np.testing.assert_array_equal(o1, o2)
+        assert (r1, te1, tr1, i1["elapsed_steps"]) == (r2, te2, tr2, i2["elapsed_steps"])
+        np.testing.assert_array_equal(i1["position"], i2["position"])
+    assert fresh.np_random.random() == env.np_random.random()
+
+
+def test_get_state_is_a_copy():
+    env = ContinuousMaze("one_room_small_obstacles")
+    env.reset(seed=0)
+    saved = env.get_state()
+    before = saved["robots"]["positions"].copy()
+    env.step(0)
+    np.testing.assert_array_equal(saved["robots"]["positions"], before)
+
+
+def test_vector_env_state_round_trip_across_autoresets():
+    rng = np.random.default_rng(5)
+    env = ContinuousMazeVectorEnv(4, "one_room_small_obstacles", max_episode_steps=7)
+    env.reset(seed=2)
+    actions = rng.integers(0, 8, size=(30, 4))
+    for a in actions[:10]:
+        env.step(a)
+    saved = env.get_state()
+    want = [env.step(a) for a in actions[10:]]
+    fresh = ContinuousMazeVectorEnv(4, "one_room_small_obstacles", max_episode_steps=7)
+    fresh.set_state(saved)
+    got = [fresh.step(a) for a in actions[10:]]
+    assert saved["needs_reset"].any() or any(w[3].any() for w in want), "the test must cross an episode end"
+    for w, g in zip(want, got, strict=True):
+        for a, b in zip(w[:4], g[:4], strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_set_state_refuses_a_state_of_another_env():
+    vec = ContinuousMazeVectorEnv(3, "four_rooms")
+    vec.reset(seed=0)
+    with pytest.raises(ValueError, match="3 robot"):
+        ContinuousMazeVectorEnv(2, "four_rooms").set_state(vec.get_state())
+    with pytest.raises(ValueError, match="'four_rooms'"):
+        ContinuousMazeVectorEnv(3, "one_room_large_obstacle").set_state(vec.get_state())
+    single = ContinuousMaze("four_rooms")
+    single.reset(seed=0)
+    with pytest.raises(ValueError, match="single ContinuousMaze"):
+        ContinuousMazeVectorEnv(1, "four_rooms").set_state(single.get_state())
+    with pytest.raises(ValueError, match="get_state"):
+        single.set_state({"positions": np.zeros((1, 2))})
+    lidar = ContinuousMaze("four_rooms", observation="place_cells+lidar")
+    before = lidar.get_state()
+    with pytest.raises(ValueError, match="other observation settings"):
+        lidar.set_state(single.get_state())
+    after = lidar.get_state()  # nothing was changed by the refused call
+    np.testing.assert_array_equal(after["robots"]["positions"], before["robots"]["positions"])

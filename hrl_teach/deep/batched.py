@@ -185,6 +185,12 @@ def _features(idx, val, count, w1, b1, w2, b2, h1, h2):
 
 
 @njit(cache=True)
+def _agent_features(idx, val, count, net, k, h1, h2):
+    """:func:`_features` with agent ``k``'s layers of ``net`` (:class:`NetArrays`)."""
+    _features(idx, val, count, net.w1[k], net.b1[k, 0], net.w2[k], net.b2[k, 0], h1, h2)
+
+
+@njit(cache=True)
 def _head(h2, w, b, out):
     """``out = h2 W + b`` (a linear head; one dot product per output, summed in the order of ``h2``)."""
     n = out.shape[0]
@@ -234,7 +240,7 @@ def act_kernel(idx, val, count, net, has_beta, temperature, q_out, beta_out, pro
     """
     n_options = q_out.shape[1]
     for k in range(idx.shape[0]):
-        _features(idx[k, 0], val[k, 0], count[k, 0], net.w1[k], net.b1[k, 0], net.w2[k], net.b2[k, 0], h1, h2)
+        _agent_features(idx[k, 0], val[k, 0], count[k, 0], net, k, h1, h2)
         _head(h2, net.wq[k], net.bq[k, 0], q_out[k])
         if has_beta:
             _head(h2, net.wb[k], net.bb[k, 0], beta_out[k])
@@ -360,30 +366,10 @@ def learn_kernel(
         # ---------------------------------------------------------------- one-step targets g at every s′ row
         for r in range(n_rows):
             w = option[k, r]
-            _features(
-                xn_idx[k, r],
-                xn_val[k, r],
-                xn_count[k, r],
-                target.w1[k],
-                target.b1[k, 0],
-                target.w2[k],
-                target.b2[k, 0],
-                s.h1[0],
-                s.h2[0],
-            )
+            _agent_features(xn_idx[k, r], xn_val[k, r], xn_count[k, r], target, k, s.h1[0], s.h2[0])
             _head(s.h2[0], target.wq[k], target.bq[k, 0], s.q)
             if learned:
-                _features(
-                    xn_idx[k, r],
-                    xn_val[k, r],
-                    xn_count[k, r],
-                    net.w1[k],
-                    net.b1[k, 0],
-                    net.w2[k],
-                    net.b2[k, 0],
-                    s.h1n,
-                    s.h2n,
-                )
+                _agent_features(xn_idx[k, r], xn_val[k, r], xn_count[k, r], net, k, s.h1n, s.h2n)
                 _head(s.h2n, net.wb[k], net.bb[k, 0], s.zb)
                 beta = _sigmoid(s.zb[w])
             elif mode == 1:
@@ -406,17 +392,7 @@ def learn_kernel(
         s.n_touched[0] = 0
         # ---------------------------------------------------------------- actor, row 0: online net at s
         w0 = option[k, 0]
-        _features(
-            x0_idx[k, 0],
-            x0_val[k, 0],
-            x0_count[k, 0],
-            net.w1[k],
-            net.b1[k, 0],
-            net.w2[k],
-            net.b2[k, 0],
-            s.h1[0],
-            s.h2[0],
-        )
+        _agent_features(x0_idx[k, 0], x0_val[k, 0], x0_count[k, 0], net, k, s.h1[0], s.h2[0])
         h1_0, h2_0 = s.h1[0], s.h2[0]
         _head(h2_0, net.wq[k], net.bq[k, 0], s.q)
         g0 = np.float32(s.target[0])
@@ -446,17 +422,7 @@ def learn_kernel(
         # termination: ∂ℓ_β/∂z_β = (Q(s,ω) − V + ξ)(1 − terminated) β(1 − β), at s or at s′
         if learned:
             if at_next:
-                _features(
-                    xn_idx[k, 0],
-                    xn_val[k, 0],
-                    xn_count[k, 0],
-                    net.w1[k],
-                    net.b1[k, 0],
-                    net.w2[k],
-                    net.b2[k, 0],
-                    s.h1n,
-                    s.h2n,
-                )
+                _agent_features(xn_idx[k, 0], xn_val[k, 0], xn_count[k, 0], net, k, s.h1n, s.h2n)
                 h_beta = s.h2n
             else:
                 h_beta = h2_0
@@ -477,17 +443,7 @@ def learn_kernel(
         # ---------------------------------------------------------------- critic, rows 1..: ½ mean (Q − g)²
         for b in range(n_batch):
             w = option[k, b + 1]
-            _features(
-                xb_idx[k, b],
-                xb_val[k, b],
-                xb_count[k, b],
-                net.w1[k],
-                net.b1[k, 0],
-                net.w2[k],
-                net.b2[k, 0],
-                s.h1[1],
-                s.h2[1],
-            )
+            _agent_features(xb_idx[k, b], xb_val[k, b], xb_count[k, b], net, k, s.h1[1], s.h2[1])
             _head(s.h2[1], net.wq[k], net.bq[k, 0], s.q)
             dq = (s.q[w] - np.float32(s.target[b + 1])) / np.float32(n_batch)
             s.g_bq[w] += dq

@@ -994,9 +994,8 @@ class OptionCriticTrainer:
 
     def state_dict(self) -> dict:
         """Everything needed to continue exactly: see :meth:`save`."""
-        robots = self.env._state  # the vector env has no public state API; its RobotState arrays are the state
         return {
-            "format": "hrl_teach.option_critic/1",
+            "format": "hrl_teach.option_critic/2",
             "configs": [asdict(c) for c in self.configs],
             "params": [None if t is None else t.detach().clone() for t in self.params],
             "target": [None if t is None else t.clone() for t in self.target],
@@ -1007,7 +1006,7 @@ class OptionCriticTrainer:
             "loop": {name: copy.deepcopy(getattr(self, name)) for name in self._LOOP_FIELDS},
             "records": copy.deepcopy(self.records),
             "final_params": {a: list(p) for a, p in self.final_params.items()},
-            "robots": {name: getattr(robots, name).copy() for name in robots._fields},
+            "env": self.env.get_state(),
         }
 
     def save(self, path: str | Path) -> Path:
@@ -1020,7 +1019,7 @@ class OptionCriticTrainer:
     def load(cls, path: str | Path) -> OptionCriticTrainer:
         """A trainer restored from :meth:`save`; stepping it continues the saved run exactly."""
         state = torch.load(Path(path), weights_only=False)
-        if state.get("format") != "hrl_teach.option_critic/1":
+        if state.get("format") != "hrl_teach.option_critic/2":
             raise ValueError(f"{path} is not an Option-Critic checkpoint")
         configs = [OptionCriticConfig(**_tuples(c)) for c in state["configs"]]
         new = cls(configs)
@@ -1037,9 +1036,7 @@ class OptionCriticTrainer:
         new.stopping = state["stopping"]
         new.records = state["records"]
         new.final_params = {int(a): StackedParams(*p) for a, p in state["final_params"].items()}
-        robots = new.env._state
-        for name, value in state["robots"].items():
-            np.copyto(getattr(robots, name), value)
+        new.env.set_state(state["env"])
         new._per_agent_tensors()
         new._act = new._act_forward(new.obs)  # a deterministic function of the weights and the states
         return new

@@ -102,7 +102,6 @@ API
 from __future__ import annotations
 
 import copy
-import pickle
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from itertools import pairwise
@@ -138,7 +137,7 @@ __all__ = [
     "train_ppo",
 ]
 
-_CHECKPOINT_VERSION = 1
+_CHECKPOINT_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -746,7 +745,7 @@ class PPOTrainer:
             "net": self.net.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "rngs": [rng.bit_generator.state for rng in self.rngs],
-            "env": pickle.dumps(self.env),
+            "env": self.env.get_state(),
             "obs": self.obs.copy(),
             "iteration": self.iteration,
             "agent_steps": self.agent_steps.copy(),
@@ -778,7 +777,7 @@ class PPOTrainer:
         trainer.optimizer.load_state_dict(state["optimizer"])
         for rng, rng_state in zip(trainer.rngs, state["rngs"], strict=True):
             rng.bit_generator.state = rng_state
-        trainer.env = pickle.loads(state["env"])
+        trainer.env.set_state(state["env"])
         trainer.obs = state["obs"]
         trainer.iteration = state["iteration"]
         trainer.agent_steps = state["agent_steps"]

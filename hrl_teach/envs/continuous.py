@@ -242,6 +242,53 @@ def _check_reset_options(options: dict | None, allowed: set[str]) -> dict:
     return options
 
 
+_STATE_FORMAT = "hrl_teach.continuous_maze/1"
+
+
+def _snapshot(env: Any, world: _World, state: kernels.RobotState, out: kernels.StepOutput) -> dict[str, Any]:
+    """Copies of everything that evolves: the robots, the last step's outputs, the env's generator."""
+    rng = getattr(env, "_np_random", None)
+    return {
+        "format": _STATE_FORMAT,
+        "maze": world.maze.name,
+        "num_envs": int(state.positions.shape[0]),
+        "robots": {name: getattr(state, name).copy() for name in state._fields},
+        "last_step": {name: getattr(out, name).copy() for name in out._fields},
+        "np_random": None if rng is None else rng.bit_generator.state,
+    }
+
+
+def _restore(env: Any, world: _World, state: kernels.RobotState, out: kernels.StepOutput, saved: Any) -> None:
+    """Copy a :func:`_snapshot` back in place, after checking it belongs to an env of this shape."""
+    if not isinstance(saved, dict) or saved.get("format") != _STATE_FORMAT:
+        raise ValueError(
+            "set_state expects the dict returned by get_state() "
+            f"(format {_STATE_FORMAT!r}); got {type(saved).__name__}"
+            + (f" with format {saved.get('format')!r}" if isinstance(saved, dict) else "")
+        )
+    n = int(state.positions.shape[0])
+    if saved["maze"] != world.maze.name or saved["num_envs"] != n:
+        raise ValueError(
+            f"this state is of {saved['num_envs']} robot(s) in maze {saved['maze']!r}; "
+            f"this env has {n} in {world.maze.name!r}: restore it into an env built the same way"
+        )
+    pairs = [
+        (getattr(target, name), np.asarray(saved[group][name]), f"state[{group!r}][{name!r}]")
+        for group, target in (("robots", state), ("last_step", out))
+        for name in target._fields
+    ]
+    for have, new, what in pairs:  # check everything before changing anything
+        if new.shape != have.shape:
+            raise ValueError(
+                f"{what} has shape {new.shape}, this env's has {have.shape} "
+                "(was it saved from an env with other observation settings?)"
+            )
+    for have, new, _ in pairs:
+        np.copyto(have, new, casting="same_kind")
+    if saved["np_random"] is not None:
+        env.np_random.bit_generator.state = saved["np_random"]
+
+
 class ContinuousMaze(gym.Env):
     __doc__ = (
         """A point robot with 8 compass headings in a maze of wall segments (the paper's robot).
@@ -369,6 +416,18 @@ class ContinuousMaze(gym.Env):
             "at_goal": bool(self._out.at_goal[0]),
             "elapsed_steps": int(self._state.elapsed[0]),
         }
+
+    def get_state(self) -> dict[str, Any]:
+        """The robot's pose, step count and start, the last step's outputs and the env's generator, as copies.
+
+        A plain dict of NumPy arrays, picklable; :meth:`set_state` puts it back, so a run can be
+        checkpointed and resumed mid-episode (``step`` continues exactly as it would have).
+        """
+        return _snapshot(self, self._world, self._state, self._out)
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned (from an env of the same maze and observation settings)."""
+        _restore(self, self._world, self._state, self._out, state)
 
     def lidar(self, n_rays: int | None = None) -> np.ndarray:
         """Lidar ranges from the current pose (``n_rays`` rays, default the env's)."""
@@ -533,6 +592,23 @@ class ContinuousMazeVectorEnv(VectorEnv):
             info["final_obs"] = final
             info["_final_obs"] = done.copy()
         return self._obs(), out.rewards.copy(), out.terminated.copy(), out.truncated.copy(), info
+
+    def get_state(self) -> dict[str, Any]:
+        """Every robot's pose, step count and start, the last step's outputs, which robots reset next, the generator.
+
+        A plain dict of NumPy arrays (copies), picklable; :meth:`set_state` puts it back, so a
+        training run can be checkpointed and resumed to the same result.
+        """
+        saved = _snapshot(self, self._world, self._state, self._out)
+        saved["needs_reset"] = self._needs_reset.copy()
+        return saved
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned (from an env of the same maze, size and settings)."""
+        if isinstance(state, dict) and "needs_reset" not in state:
+            raise ValueError("this state has no 'needs_reset': it was saved from a single ContinuousMaze env")
+        _restore(self, self._world, self._state, self._out, state)
+        self._needs_reset = np.array(state["needs_reset"], dtype=np.bool_)
 
     def _validate_actions(self, actions: Any) -> np.ndarray:
         arr = np.asarray(actions)
