@@ -487,23 +487,8 @@ def sparse_rmsprop_kernel(idx, val, count, dz, w, square_avg, last, update, lr, 
 @njit(cache=True, error_model="numpy")
 def rmsprop_many_kernel(params, grads, square_avgs, lr, alpha, eps):
     """:func:`rmsprop_kernel` over tuples of ``(K, n_t)`` arrays, in one call. jit-compiled by Numba."""
-    a = np.float32(alpha)
-    b = np.float32(1.0 - alpha)
-    e = np.float32(eps)
     for t in range(len(params)):
-        param = params[t]
-        grad = grads[t]
-        square_avg = square_avgs[t]
-        for k in range(param.shape[0]):
-            step = np.float32(lr[k])
-            p = param[k]
-            g = grad[k]
-            v = square_avg[k]
-            for i in range(p.shape[0]):
-                gi = g[i]
-                vi = a * v[i] + b * gi * gi
-                v[i] = vi
-                p[i] = p[i] - step * (gi / (np.sqrt(vi) + e))
+        rmsprop_kernel(params[t], grads[t], square_avgs[t], lr, alpha, eps)
 
 
 class StackedRMSprop:

@@ -289,7 +289,28 @@ def _restore(env: Any, world: _World, state: kernels.RobotState, out: kernels.St
         env.np_random.bit_generator.state = saved["np_random"]
 
 
-class ContinuousMaze(gym.Env):
+class _WorldProperties:
+    """What both envs say about their world (they hold it as ``self._world``)."""
+
+    _world: _World
+
+    @property
+    def maze(self) -> Maze:
+        """The maze this env simulates."""
+        return self._world.maze
+
+    @property
+    def reward_spec(self) -> RewardSpec:
+        """The rewards in force."""
+        return self._world.reward
+
+    @property
+    def obs_slices(self) -> dict[str, slice]:
+        """Where each observation part lies in the observation vector."""
+        return dict(self._world.obs_slices)
+
+
+class ContinuousMaze(_WorldProperties, gym.Env):
     __doc__ = (
         """A point robot with 8 compass headings in a maze of wall segments (the paper's robot).
 
@@ -357,21 +378,6 @@ class ContinuousMaze(gym.Env):
         self._action = np.zeros(1, dtype=np.int64)
         self._no_reset = np.zeros(1, dtype=np.bool_)
         self._do_reset = np.ones(1, dtype=np.bool_)
-
-    @property
-    def maze(self) -> Maze:
-        """The maze this env simulates."""
-        return self._world.maze
-
-    @property
-    def reward_spec(self) -> RewardSpec:
-        """The rewards in force."""
-        return self._world.reward
-
-    @property
-    def obs_slices(self) -> dict[str, slice]:
-        """Where each observation part lies in the observation vector."""
-        return dict(self._world.obs_slices)
 
     @property
     def position(self) -> np.ndarray:
@@ -452,7 +458,7 @@ class ContinuousMaze(gym.Env):
         )
 
 
-class ContinuousMazeVectorEnv(VectorEnv):
+class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
     __doc__ = (
         """``num_envs`` robots in the same maze, stepped together by one kernel call.
 
@@ -526,14 +532,6 @@ class ContinuousMazeVectorEnv(VectorEnv):
         self._out = self._world.new_output(self.num_envs)
         self._needs_reset = np.zeros(self.num_envs, dtype=np.bool_)
         self._no_reset = np.zeros(self.num_envs, dtype=np.bool_)
-
-    @property
-    def maze(self) -> Maze:
-        return self._world.maze
-
-    @property
-    def obs_slices(self) -> dict[str, slice]:
-        return dict(self._world.obs_slices)
 
     @property
     def positions(self) -> np.ndarray:
