@@ -5,7 +5,8 @@ fast the simulator runs. ``hrl-teach figures`` reproduces the classic tabular re
 (Sutton, Precup & Singh 1999; Bacon, Harb & Precup 2017), each with the paper's claim and
 whether ours agrees. ``hrl-teach mazes`` lists the mazes, ``hrl-teach check-maze FILE``
 validates a user maze, ``hrl-teach render`` draws one maze, ``hrl-teach homework ...`` is
-``python -m hrl_teach.homework ...`` (check or grade exercises).
+``python -m hrl_teach.homework ...`` (check or grade exercises), ``hrl-teach train
+option-critic|ppo`` trains deep agents batched over seeds into a resumable run folder.
 """
 
 from __future__ import annotations
@@ -184,6 +185,85 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     return 0
 
 
+_AGENTS = ("option-critic", "ppo")
+
+
+def _train_configs(args: argparse.Namespace) -> list:
+    """One config per seed (× per ξ for Option-Critic), from the command line's settings."""
+    from hrl_teach.deep import MODEL_SIZES, PPOConfig, preset
+
+    common = {"maze": args.maze}
+    if args.step_cap is not None:
+        common["step_cap"] = args.step_cap
+    if args.agent == "ppo":
+        if args.xi is not None or args.termination is not None:
+            raise ValueError("--xi and --termination are Option-Critic settings; drop them for ppo")
+        return [PPOConfig(seed=s, hidden=MODEL_SIZES[args.size], **common) for s in args.seeds]
+    if args.size != "V4":
+        raise ValueError("--size picks a PPO network (V1–V4); Option-Critic uses the paper's network")
+    if args.termination is not None:
+        common["termination"] = args.termination
+    xis = [None] if args.xi is None else args.xi
+    return [
+        preset("paper", seed=s, **common, **({} if xi is None else {"termination_reg": xi}))
+        for xi in xis
+        for s in args.seeds
+    ]
+
+
+def _cmd_train(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hrl_teach.experiments.plots import plot_learning_curves
+    from hrl_teach.experiments.runner import train_resumable
+
+    try:
+        configs = _train_configs(args)
+    except (TypeError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out else Path("results") / f"{args.agent}-{args.maze}"
+    print(f"Training {len(configs)} {args.agent} agent(s) on {args.maze} in lockstep; run folder {out}")
+    try:
+        run = train_resumable(configs, out, checkpoint_every=args.checkpoint_every, max_steps=args.max_steps)
+    except FileExistsError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if run.resumed_from_step:
+        print(f"(resumed from the checkpoint at step {run.resumed_from_step:,})")
+    episodes = run.episodes
+    if args.agent == "option-critic" and args.xi and len(args.xi) > 1:
+        names = {
+            a: f"agent {a} (ξ = {xi:g})"
+            for a, xi in zip(run.agents["agent"], run.agents["termination_reg"], strict=True)
+        }
+        episodes = episodes.assign(run=episodes["agent"].map(names))
+    ax = plot_learning_curves(episodes, label="run" if "run" in episodes.columns else "agent")
+    ax.set_title(f"{args.agent} on {args.maze}")
+    ax.figure.savefig(out / "learning_curves.png", dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+    columns = [
+        c
+        for c in (
+            "agent",
+            "seed",
+            "termination_reg",
+            "converged",
+            "convergence_steps",
+            "best_length",
+            "mean_option_length",
+        )
+        if c in run.agents.columns
+    ]
+    print(run.agents[columns].to_string(index=False))
+    state = "finished" if run.finished else "not finished: run again with a larger --max-steps, or none, to go on"
+    print(f"{run.steps:,} steps, {state}; episodes.csv, agents.csv and learning_curves.png in {out}")
+    return 0
+
+
 def _cmd_homework(args: argparse.Namespace) -> int:
     from hrl_teach.homework.__main__ import main as homework_main
 
@@ -213,6 +293,23 @@ def build_parser() -> argparse.ArgumentParser:
     figures.add_argument("--outdir", help="where to write PNGs (default: the checkout's figures/)")
     figures.add_argument("--only", help=f"comma-separated subset of {','.join(_FIGURE_GROUPS)}")
     figures.set_defaults(func=_cmd_figures)
+    train = sub.add_parser(
+        "train",
+        help="train deep agents (Option-Critic or PPO), batched over seeds; resumable",
+        description="Train one agent per seed (× per ξ) in lockstep into a run folder. Interrupted, the same "
+        "command resumes from the last checkpoint and ends where an uninterrupted run would.",
+    )
+    train.add_argument("agent", choices=_AGENTS)
+    train.add_argument("--maze", default="four_rooms", help="maze name (hrl-teach mazes; default four_rooms)")
+    train.add_argument("--seeds", type=int, nargs="+", default=[0], help="one agent per seed (default 0)")
+    train.add_argument("--xi", type=float, nargs="+", help="Option-Critic termination regulariser(s) ξ")
+    train.add_argument("--termination", choices=("learned", "every_step", "handset"), help="Option-Critic mode")
+    train.add_argument("--size", default="V4", choices=("V1", "V2", "V3", "V4"), help="PPO network (default V4)")
+    train.add_argument("--step-cap", type=int, help="stop each agent after this many steps (default 500,000)")
+    train.add_argument("--max-steps", type=int, help="stop this call after this many steps (resume later)")
+    train.add_argument("--checkpoint-every", type=int, default=50_000, help="steps between checkpoints")
+    train.add_argument("--out", help="run folder (default results/<agent>-<maze>)")
+    train.set_defaults(func=_cmd_train)
     homework = sub.add_parser("homework", help="check or grade exercises (python -m hrl_teach.homework)")
     homework.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of python -m hrl_teach.homework")
     homework.set_defaults(func=_cmd_homework)

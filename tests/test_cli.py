@@ -63,3 +63,20 @@ def test_homework_subcommand_lists_the_exercises(capsys):
     assert main(["homework", "list"]) == 0
     out = capsys.readouterr().out
     assert "q_learning_update" in out and "value_iteration" in out
+
+
+def test_train_runs_resumes_and_refuses_bad_settings(tmp_path, capsys):
+    out = tmp_path / "run"
+    args = ["train", "option-critic", "--maze", "one_room_small_obstacles", "--seeds", "0", "1", "--xi", "0", "0.1"]
+    assert main([*args, "--max-steps", "600", "--checkpoint-every", "300", "--out", str(out)]) == 0
+    first = capsys.readouterr().out
+    assert "Training 4 option-critic agent(s)" in first and "600 steps, not finished" in first
+    assert {"job.json", "checkpoint.pt", "episodes.csv", "agents.csv", "maps.npz", "learning_curves.png"} <= {
+        p.name for p in out.iterdir()
+    }
+    assert main([*args, "--max-steps", "900", "--checkpoint-every", "300", "--out", str(out)]) == 0
+    assert "resumed from the checkpoint at step 600" in capsys.readouterr().out
+    assert main(["train", "ppo", "--xi", "0.1", "--out", str(tmp_path / "ppo")]) == 2
+    assert "Option-Critic settings" in capsys.readouterr().err
+    assert main(["train", "option-critic", "--seeds", "7", "--out", str(out)]) == 2
+    assert "holds another run" in capsys.readouterr().err

@@ -1038,7 +1038,8 @@ class OptionCriticTrainer:
         new.final_params = {int(a): StackedParams(*p) for a, p in state["final_params"].items()}
         new.env.set_state(state["env"])
         new._per_agent_tensors()
-        new._act = new._act_forward(new.obs)  # a deterministic function of the weights and the states
+        if len(new.slot_agent):  # a deterministic function of the weights and the states
+            new._act = new._act_forward(new.obs)
         return new
 
 
