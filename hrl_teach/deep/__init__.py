@@ -1,4 +1,9 @@
-"""Deep RL on the continuous maze: the paper's Option-Critic agent and the PPO baseline, batched over seeds."""
+"""Deep RL on the continuous maze: the paper's Option-Critic agent and the PPO baseline, batched over seeds.
+
+Pictures of trained Option-Critic agents (option-coloured paths, greedy-option and termination
+maps) are in :mod:`hrl_teach.deep.plots`, kept out of this index so that importing the agents
+does not import matplotlib.
+"""
 
 from hrl_teach.deep.networks import OptionCriticNet, StackedParams, StackedRMSprop, parameter_count
 from hrl_teach.deep.option_critic import (
@@ -13,6 +18,7 @@ from hrl_teach.deep.option_critic import (
 )
 from hrl_teach.deep.ppo import PPOConfig, PPOResult, PPOTrainer, train_ppo
 from hrl_teach.deep.ppo_networks import MODEL_SIZES
+from hrl_teach.deep.rollout import Rollout, rollout, rollout_params
 
 __all__ = [
     "FOUR_ROOMS_SUBGOALS",
@@ -26,10 +32,13 @@ __all__ = [
     "PPOConfig",
     "PPOResult",
     "PPOTrainer",
+    "Rollout",
     "StackedParams",
     "StackedRMSprop",
     "parameter_count",
     "preset",
+    "rollout",
+    "rollout_params",
     "train_option_critic",
     "train_ppo",
 ]
