@@ -482,6 +482,36 @@ def test_a_new_module_can_register_an_exercise(toy_exercise):
         hw.check_no_such_exercise  # noqa: B018
 
 
+def test_a_reference_named_otherwise_is_found_by_identity(toy_exercise):
+    ref = hw.reference("toy_double")
+    assert ref.__name__ == "double"  # not the exercise's name
+    result = hw.check(ref)
+    assert result.passed and result.exercise == "toy_double"
+
+
+def test_a_tensor_input_changed_in_place_is_named():
+    import torch
+
+    def cases(rng):
+        return [core.Case({"x": torch.tensor([1.0, 2.0, 3.0])}, "a tensor")]
+
+    ex = hw.Exercise(
+        name="toy_tensor_sum",
+        signature="toy_tensor_sum(x) -> Σx",
+        summary="the sum, x untouched",
+        reference=lambda x: x.sum(),
+        make_cases=cases,
+    )
+
+    def sums_in_place(x):
+        x.add_(0.0 * x)
+        x[0] = 0.0
+        return x.sum() + 1.0
+
+    result = hw.check(sums_in_place, ex)
+    assert not result.passed and "you changed `x` in place: entry [0] went from 1 to 0" in result.message
+
+
 # =========================================================================== grading
 GOOD = (EXAMPLES / "ada.py").read_text()
 WRONG = textwrap.dedent(

@@ -207,8 +207,9 @@ class Exercise:
             return [Mismatch("error", f"raised {type(got.error).__name__}: {got.error}")]
         found = compare_values(got.value, want.value, self.returns, rtol=self.rtol, atol=self.atol)
         for name, original in case.kwargs.items():
-            if not isinstance(original, np.ndarray):
-                continue
+            if not isinstance(original, np.ndarray) and not hasattr(original, "detach"):
+                continue  # numbers and other values cannot be changed in place
+            original = _to_numpy(original)
             after = got.args.get(name)
             if name in self.in_place:
                 if _same_array(after, original) and not _same_array(want.args[name], original):
@@ -275,6 +276,14 @@ def get_exercise(name: str | Exercise) -> Exercise:
         return _REGISTRY[name]
     except KeyError:
         raise KeyError(f"no exercise named {name!r}; registered: {sorted(_REGISTRY)}") from None
+
+
+def _exercise_of_reference(fn: Callable[..., Any]) -> str | None:
+    """The exercise whose reference ``fn`` is, when its name is not the exercise's (``hw.reference("x")``)."""
+    _load_builtin()
+    if getattr(fn, "__name__", None) in _REGISTRY:
+        return None
+    return next((name for name, ex in _REGISTRY.items() if ex.reference is fn), None)
 
 
 def reference(name: str | Exercise) -> Callable[..., Any]:
@@ -630,6 +639,7 @@ def check(
         exercise = getattr(fn, "__name__", None)
         if exercise is None:
             raise TypeError("check(fn) needs the exercise's name when fn has no __name__: check(fn, 'name')")
+        exercise = _exercise_of_reference(fn) or exercise
     ex = get_exercise(exercise)
     limit = DEFAULT_TIME_LIMIT if time_limit is None else time_limit
     prepared = _prepared(ex)
