@@ -30,7 +30,10 @@ Notebook 01's: ``bellman_backup``, ``value_iteration``, ``policy_evaluation``,
 ``transition_discount``, ``q_learning_update``, ``sarsa_update``, ``epsilon_greedy``;
 02's: ``option_model``, ``smdp_q_update``; 03's: ``intra_option_q_update``,
 ``intra_option_model_update``; 04's: ``utility_upon_arrival``, ``critic_update``,
-``termination_update``, ``intra_option_policy_update``.
+``termination_update``, ``intra_option_policy_update``; 05's: ``robot_move``,
+``place_cell_activations``, ``lidar_ranges``; 06's: ``oc_critic_target``,
+``oc_termination_loss``, ``oc_policy_loss``; 07's: ``gae_advantages``, ``clipped_policy_loss``
+(and the optional ones its module lists).
 """
 
 from __future__ import annotations
