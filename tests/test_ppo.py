@@ -364,3 +364,39 @@ def test_sign_flipped_advantages_fail_the_learning_bound(monkeypatch):
     random_policy = evaluate(trainer, 20, epsilon=1.0).length.mean()
     trainer.train(max_iterations=20)
     assert evaluate(trainer, 10).length.mean() > 0.5 * random_policy
+
+
+# ---------------------------------------------------------------------------------------------- own losses
+def test_own_loss_functions_are_used_and_equal_ones_train_identically():
+    from hrl_teach.deep import PPOLosses
+    from hrl_teach.deep import ppo_losses as L
+
+    calls = {"gae": 0, "policy": 0}
+
+    def my_gae(*args):
+        calls["gae"] += 1
+        return L.gae_advantages(*args)
+
+    def my_policy(*args):
+        calls["policy"] += 1
+        return L.clipped_policy_loss(*args)
+
+    library = PPOTrainer.from_seeds(TINY, [0, 1])
+    mine = PPOTrainer.from_seeds(TINY, [0, 1], losses=PPOLosses(gae=my_gae, policy=my_policy))
+    library.train(max_iterations=2)
+    mine.train(max_iterations=2)
+    assert calls["gae"] == 2  # once per iteration
+    assert calls["policy"] == 2 * TINY.n_epochs * (TINY.n_steps // TINY.batch_size)  # once per minibatch
+    for a, b in zip(library.net.parameters(), mine.net.parameters(), strict=True):
+        assert torch.equal(a, b)
+
+    def td_only(rewards, values, next_values, terminated, truncated, gamma, lam):
+        return L.gae_advantages(rewards, values, next_values, terminated, truncated, gamma, 0.0)
+
+    other = PPOTrainer.from_seeds(TINY, [0, 1], losses=PPOLosses(gae=td_only))
+    other.train(max_iterations=2)
+    assert not all(torch.equal(a, b) for a, b in zip(library.net.parameters(), other.net.parameters(), strict=True))
+    with pytest.raises(TypeError, match="PPOLosses of callables"):
+        PPOTrainer(TINY, losses=PPOLosses(gae="not a function"))
+    with pytest.raises(TypeError, match="PPOLosses of callables"):
+        PPOTrainer(TINY, losses={"gae": my_gae})

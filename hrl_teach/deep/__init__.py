@@ -16,7 +16,7 @@ from hrl_teach.deep.option_critic import (
     preset,
     train_option_critic,
 )
-from hrl_teach.deep.ppo import PPOConfig, PPOResult, PPOTrainer, train_ppo
+from hrl_teach.deep.ppo import PPOConfig, PPOLosses, PPOResult, PPOTrainer, train_ppo
 from hrl_teach.deep.ppo_networks import MODEL_SIZES
 from hrl_teach.deep.rollout import Rollout, rollout, rollout_params
 
@@ -30,6 +30,7 @@ __all__ = [
     "OptionCriticResults",
     "OptionCriticTrainer",
     "PPOConfig",
+    "PPOLosses",
     "PPOResult",
     "PPOTrainer",
     "Rollout",

@@ -106,7 +106,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from itertools import pairwise
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -130,6 +130,7 @@ __all__ = [
     "AGENT_FIELDS",
     "EpsilonSchedule",
     "PPOConfig",
+    "PPOLosses",
     "PPOResult",
     "PPOTrainer",
     "evaluate",
@@ -138,6 +139,25 @@ __all__ = [
 ]
 
 _CHECKPOINT_VERSION = 2
+
+
+class PPOLosses(NamedTuple):
+    """The pure functions the trainer computes with; swap any of them for your own (notebook 07 does).
+
+    Each must keep the contract of the library's function it replaces (shapes ``(K, T)``
+    or ``(K, B)``, per-agent coefficients as ``(K, 1)`` tensors, gradients through ``logp``
+    and ``values``). Checkpoints store neither the functions nor their names: pass the same
+    ``losses`` to :meth:`PPOTrainer.load`.
+    """
+
+    gae: Any = gae_advantages
+    """``(rewards, values, next_values, terminated, truncated, gamma, lam) -> (Â, R)``, see :func:`gae_advantages`."""
+    normalize: Any = normalize_advantages
+    """``(Â) -> normalised Â`` per agent, see :func:`normalize_advantages`."""
+    policy: Any = clipped_policy_loss
+    """``(logp, logp_old, Â, clip_range) -> (K,)``, see :func:`clipped_policy_loss`."""
+    value: Any = value_loss
+    """``(values, returns) -> (K,)``, see :func:`value_loss`."""
 
 
 @dataclass(frozen=True)
@@ -437,6 +457,7 @@ class PPOTrainer:
         configs: one :class:`PPOConfig` per agent (a single config trains one agent). They
             may differ only in :data:`AGENT_FIELDS` (seed, γ, λ, clip, loss weights, grad
             clipping, exploration, stopping); the rest shapes arrays or the shared optimiser.
+        losses: the loss and advantage functions (:class:`PPOLosses`; default the library's).
 
     Use :meth:`train` (until every agent has stopped), or :meth:`iterate` for one rollout and
     update at a time; :meth:`result` at any point; :meth:`save` / :meth:`load` between
@@ -444,7 +465,12 @@ class PPOTrainer:
     (the :class:`ContinuousMazeVectorEnv`, one robot per agent), ``optimizer``.
     """
 
-    def __init__(self, configs: PPOConfig | Sequence[PPOConfig]) -> None:
+    def __init__(self, configs: PPOConfig | Sequence[PPOConfig], *, losses: PPOLosses | None = None) -> None:
+        self.losses = PPOLosses() if losses is None else losses
+        if not isinstance(self.losses, PPOLosses) or not all(callable(f) for f in self.losses):
+            raise TypeError(
+                f"losses must be a PPOLosses of callables, e.g. PPOLosses(gae=my_gae); got {type(self.losses).__name__}"
+            )
         self.configs = _check_batch([configs] if isinstance(configs, PPOConfig) else configs)
         cfg = self.configs[0]
         self.n_agents = n_agents = len(self.configs)
@@ -495,9 +521,9 @@ class PPOTrainer:
         self._frozen: dict[int, dict[str, torch.Tensor]] = {}  # parameters of the agents that stopped
 
     @classmethod
-    def from_seeds(cls, config: PPOConfig, seeds: Sequence[int]) -> PPOTrainer:
+    def from_seeds(cls, config: PPOConfig, seeds: Sequence[int], *, losses: PPOLosses | None = None) -> PPOTrainer:
         """One agent per seed, otherwise ``config``."""
-        return cls([replace(config, seed=int(s)) for s in seeds])
+        return cls([replace(config, seed=int(s)) for s in seeds], losses=losses)
 
     # ------------------------------------------------------------------ the loop
     @property
@@ -592,7 +618,7 @@ class PPOTrainer:
             last_values = self.net.value(torch.from_numpy(self.obs).unsqueeze(1))[:, 0]  # V(s_T), to bootstrap
         next_values = torch.cat([values[:, 1:], last_values.unsqueeze(1)], dim=1)
         next_values = torch.where(buf["truncated"], buf["bootstrap"], next_values)  # V(final obs) at truncations
-        advantages, returns = gae_advantages(
+        advantages, returns = self.losses.gae(
             buf["rewards"], values, next_values, buf["terminated"], buf["truncated"], self._gamma, self._lam
         )
         return advantages, returns, values
@@ -610,13 +636,13 @@ class PPOTrainer:
                 obs, actions, logp_old = buf["obs"][agents, idx], buf["actions"][agents, idx], buf["logp"][agents, idx]
                 mb_advantages, mb_returns = advantages[agents, idx], returns[agents, idx]
                 if cfg.normalize_advantage:
-                    mb_advantages = normalize_advantages(mb_advantages)
+                    mb_advantages = self.losses.normalize(mb_advantages)
 
                 logits = self.net.logits(obs)  # (K, B, A)
                 logp = torch.log_softmax(logits, dim=-1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
                 values = self.net.value(obs)  # (K, B)
-                policy_loss = clipped_policy_loss(logp, logp_old, mb_advantages, self._clip)  # (K,)
-                v_loss = value_loss(values, mb_returns)
+                policy_loss = self.losses.policy(logp, logp_old, mb_advantages, self._clip)  # (K,)
+                v_loss = self.losses.value(values, mb_returns)
                 entropy = categorical_entropy(logits)
                 loss = policy_loss + self._vf_coef * v_loss - self._ent_coef * entropy  # (K,)
 
@@ -767,12 +793,12 @@ class PPOTrainer:
         return path
 
     @classmethod
-    def load(cls, path: str | Path) -> PPOTrainer:
+    def load(cls, path: str | Path, *, losses: PPOLosses | None = None) -> PPOTrainer:
         """A trainer restored from :meth:`save`; continuing it gives the results the original would have."""
         state = torch.load(Path(path), weights_only=False)
         if state.get("version") != _CHECKPOINT_VERSION:
             raise ValueError(f"{path} is not a PPO checkpoint of version {_CHECKPOINT_VERSION}")
-        trainer = cls(state["configs"])
+        trainer = cls(state["configs"], losses=losses)
         trainer.net.load_state_dict(state["net"])
         trainer.optimizer.load_state_dict(state["optimizer"])
         for rng, rng_state in zip(trainer.rngs, state["rngs"], strict=True):
