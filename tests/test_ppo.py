@@ -23,6 +23,7 @@ from hrl_teach.deep.ppo_networks import (
     clip_grad_norm_per_agent_,
 )
 from hrl_teach.envs.continuous import ContinuousMaze
+from hrl_teach.envs.mazes import get_maze
 from hrl_teach.experiments.metrics import PPOStopping, convergence_time
 
 
@@ -350,7 +351,7 @@ def test_ppo_learns_the_large_obstacle_room():
     assert learnt < 0.5 * random_policy, (learnt, random_policy)
 
 
-def test_sign_flipped_advantages_fail_the_learning_bound(monkeypatch):
+def test_sign_flipped_advantages_fail_the_learning_bound():
     """The learning test's bound would catch a sign error (run short: the broken agent degrades fast)."""
     gae = ppo.gae_advantages
 
@@ -358,9 +359,8 @@ def test_sign_flipped_advantages_fail_the_learning_bound(monkeypatch):
         advantages, returns = gae(*args, **kwargs)
         return -advantages, returns
 
-    monkeypatch.setattr(ppo, "gae_advantages", flipped)
     cfg = PPOConfig(maze="one_room_large_obstacle", hidden=(64, 64), n_steps=512, batch_size=64, learning_rate=1e-3)
-    trainer = PPOTrainer(cfg)
+    trainer = PPOTrainer(cfg, losses=ppo.PPOLosses(gae=flipped))
     random_policy = evaluate(trainer, 20, epsilon=1.0).length.mean()
     trainer.train(max_iterations=20)
     assert evaluate(trainer, 10).length.mean() > 0.5 * random_policy
@@ -400,3 +400,19 @@ def test_own_loss_functions_are_used_and_equal_ones_train_identically():
         PPOTrainer(TINY, losses=PPOLosses(gae="not a function"))
     with pytest.raises(TypeError, match="PPOLosses of callables"):
         PPOTrainer(TINY, losses={"gae": my_gae})
+
+
+def test_evaluate_records_paths_that_follow_the_robot():
+    trainer = PPOTrainer.from_seeds(TINY, [0, 1])
+    without = evaluate(trainer, 3, epsilon=1.0, seed=4)
+    rows = evaluate(trainer, 3, epsilon=1.0, seed=4, paths=True)
+    pd.testing.assert_frame_equal(without, rows.drop(columns="positions"))  # recording changes nothing
+    start = np.array(get_maze(TINY.maze).start)
+    for _, row in rows.iterrows():
+        path = row["positions"]
+        assert path.shape == (row["length"] + 1, 2)
+        np.testing.assert_allclose(path[0], start)
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        assert steps.max() <= 0.5 + 1e-9  # one move at most 0.5 m
+        if row["at_goal"]:
+            assert np.linalg.norm(path[-1] - np.array(get_maze(TINY.maze).goal)) < get_maze(TINY.maze).goal_radius

@@ -833,13 +833,16 @@ def evaluate(
     greedy: bool = False,
     seed: int = 0,
     max_episode_steps: int | None = None,
+    paths: bool = False,
 ) -> pd.DataFrame:
     """Run every agent's current policy for ``n_episodes`` episodes in a fresh env; one row per episode.
 
     Actions are sampled from π (or its most likely action, ``greedy``), uniformly random with
     probability ``epsilon`` (``epsilon=1`` is the random policy). Agent k's random numbers
     come from ``SeedSequence((seed, its config seed))``, so they do not depend on the batch.
-    Columns: ``agent``, ``seed``, ``episode``, ``length``, ``return``, ``at_goal``.
+    Columns: ``agent``, ``seed``, ``episode``, ``length``, ``return``, ``at_goal``, and with
+    ``paths=True`` ``positions``: the robot's ``(length + 1, 2)`` positions, start included
+    (for :func:`hrl_teach.envs.render.plot_path`).
     """
     cfg = trainer.configs[0]
     n_agents = trainer.n_agents
@@ -850,12 +853,13 @@ def evaluate(
         reward=cfg.reward,
         max_episode_steps=cfg.max_episode_steps if max_episode_steps is None else max_episode_steps,
         place_cell_radius=cfg.place_cell_radius,
-        autoreset_mode=AutoresetMode.SAME_STEP,
+        autoreset_mode=AutoresetMode.DISABLED,  # reset by hand, after reading where each episode ended
         copy=False,
     )
     rngs = [np.random.default_rng(np.random.SeedSequence((seed, c.seed))) for c in trainer.configs]
     eps = np.full(n_agents, float(epsilon))
-    obs, _ = env.reset()
+    obs, info = env.reset()
+    trails = [[p] for p in info["position"]]
     lengths, returns = np.zeros(n_agents, dtype=np.int64), np.zeros(n_agents)
     rows: list[dict[str, Any]] = []
     counts = np.zeros(n_agents, dtype=np.int64)
@@ -869,18 +873,28 @@ def evaluate(
         obs, rewards, terminated, truncated, info = env.step(actions)
         lengths += 1
         returns += rewards
-        for k in np.flatnonzero(terminated | truncated):
+        if paths:
+            for k in range(n_agents):
+                trails[k].append(info["position"][k])
+        done = terminated | truncated
+        for k in np.flatnonzero(done):
             if counts[k] < n_episodes:
-                rows.append(
-                    {
-                        "agent": int(k),
-                        "seed": trainer.configs[k].seed,
-                        "episode": int(counts[k]),
-                        "length": int(lengths[k]),
-                        "return": float(returns[k]),
-                        "at_goal": bool(info["at_goal"][k]),
-                    }
-                )
+                row = {
+                    "agent": int(k),
+                    "seed": trainer.configs[k].seed,
+                    "episode": int(counts[k]),
+                    "length": int(lengths[k]),
+                    "return": float(returns[k]),
+                    "at_goal": bool(info["at_goal"][k]),
+                }
+                if paths:
+                    row["positions"] = np.array(trails[k])
+                rows.append(row)
                 counts[k] += 1
             lengths[k], returns[k] = 0, 0.0
-    return pd.DataFrame(rows, columns=["agent", "seed", "episode", "length", "return", "at_goal"])
+        if done.any():
+            obs, reset_info = env.reset(options={"reset_mask": done})
+            for k in np.flatnonzero(done):
+                trails[k] = [reset_info["position"][k]]
+    columns = ["agent", "seed", "episode", "length", "return", "at_goal"] + (["positions"] if paths else [])
+    return pd.DataFrame(rows, columns=columns)
