@@ -9,8 +9,11 @@ runs at paper scale by default and in seconds in fast mode::
 from __future__ import annotations
 
 import os
+from typing import TypeVar
 
 __all__ = ["fast_mode", "scaled"]
+
+T = TypeVar("T")
 
 
 def fast_mode() -> bool:
@@ -18,6 +21,6 @@ def fast_mode() -> bool:
     return os.environ.get("HRL_TEACH_FAST", "").strip().lower() in {"1", "true", "yes", "on"}
 
 
-def scaled(full: int, fast: int) -> int:
-    """``fast`` in fast mode, else ``full``."""
+def scaled(full: T, fast: T) -> T:
+    """``fast`` in fast mode, else ``full`` (sizes, but also step sizes, maze names, ...)."""
     return fast if fast_mode() else full
