@@ -363,6 +363,22 @@ def test_learning_beats_a_random_policy_on_the_large_obstacle():
     assert len(per_agent) == 4 and (per_agent < 0.7 * random_mean).all(), (per_agent.tolist(), random_mean)
 
 
+def test_degeneration_large_xi_gives_long_options_xi_zero_short_ones():
+    """ξ pushes β down wherever an option is within ξ of the best: at ξ = 0.1 options run on, at ξ = 0 they end.
+
+    Measured while writing this test (6000 steps, episodes ending after step 3000): ξ = 0
+    agents 1.00 steps per option, ξ = 0.1 agents 124 and 164. The bounds (ξ = 0 under 1.5,
+    ξ = 0.1 over 10 and over 10× ξ = 0) leave wide margins; a termination gradient of the
+    wrong sign, or one that ignores ξ, fails them.
+    """
+    configs = [preset(maze="one_room_large_obstacle", seed=s, termination_reg=xi) for xi in (0.0, 0.1) for s in (0, 1)]
+    ep = OptionCriticTrainer(configs).train(6000).results(maps=False).episodes
+    late = ep[ep["steps"] > 3000].groupby("agent")["mean_option_length"].mean()
+    short, long = late[[0, 1]], late[[2, 3]]
+    assert (short < 1.5).all(), late.tolist()
+    assert (long > 10).all() and long.min() > 10 * short.max(), late.tolist()
+
+
 def test_runs_with_numba_jit_disabled():
     code = (
         "from hrl_teach.deep import OptionCriticTrainer, preset\n"
