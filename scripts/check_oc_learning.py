@@ -80,6 +80,7 @@ def summary(agents: pd.DataFrame) -> str:
         "best_at_step",
         "episodes",
         "mean_option_length",
+        "mean_option_run",
     ]
     return agents[cols].to_string(index=False)
 
@@ -136,15 +137,18 @@ def main(argv: list[str] | None = None) -> int:
                 )
             )
         if "degeneration" in parts:
-            short = agents[agents.termination_reg == 0.0].mean_option_length.mean()
-            long = agents[agents.termination_reg == args.large_xi].mean_option_length.mean()
-            mid = paper.mean_option_length.mean()
+            lengths = {}
+            for column in ("mean_option_length", "mean_option_run"):  # completed options (the authors'), all runs
+                by_xi = agents.groupby("termination_reg")[column].mean()
+                lengths[column] = (by_xi[0.0], by_xi[0.01], by_xi[args.large_xi])
+            short, mid, long = lengths["mean_option_run"]
+            authors = ", ".join(f"{v:.2f}" for v in lengths["mean_option_length"])
             checks.append(
                 (
-                    f"degeneration: ξ = 0 gives short options, ξ = {args.large_xi} long ones",
+                    f"degeneration: ξ = 0 gives short options, ξ = {args.large_xi} long ones (every run counted)",
                     bool(short < 2.0 and long > 3 * short),
-                    f"mean option length ξ=0: {short:.2f}, ξ=0.01: {mid:.2f}, ξ={args.large_xi}: {long:.2f} "
-                    f"(the paper: 1.03, 4.96, 33.4)",
+                    f"mean option run ξ = 0, 0.01, {args.large_xi}: {short:.2f}, {mid:.2f}, {long:.2f}; "
+                    f"completed options only (the authors' measure): {authors} (the paper: 1.03, 4.96, 33.4)",
                 )
             )
 

@@ -266,7 +266,8 @@ def test_every_step_variant_ends_every_option_after_one_step():
     trainer = OptionCriticTrainer(preset(maze=SMALL, seed=0, termination="every_step")).train(1500)
     assert trainer.params.wb is None
     ep = trainer.results(maps=False).episodes
-    assert (ep["mean_option_length"] == 1.0).all() and (ep["options_completed"] == ep["length"]).all()
+    assert (ep["mean_option_length"] == 1.0).all() and (ep["mean_option_run"] == 1.0).all()
+    assert (ep["options_completed"] == ep["length"] - 1).all()  # the last one ends with the episode, not by β
 
 
 def test_handset_terminations_at_hand_picked_positions():
@@ -366,14 +367,16 @@ def test_learning_beats_a_random_policy_on_the_large_obstacle():
 def test_degeneration_large_xi_gives_long_options_xi_zero_short_ones():
     """ξ pushes β down wherever an option is within ξ of the best: at ξ = 0.1 options run on, at ξ = 0 they end.
 
-    Measured while writing this test (6000 steps, episodes ending after step 3000): ξ = 0
-    agents 1.00 steps per option, ξ = 0.1 agents 124 and 164. The bounds (ξ = 0 under 1.5,
-    ξ = 0.1 over 10 and over 10× ξ = 0) leave wide margins; a termination gradient of the
-    wrong sign, or one that ignores ξ, fails them.
+    Measured while writing this test (6000 steps, episodes ending after step 3000), every
+    option run counted (``mean_option_run``): ξ = 0 agents 1.00 steps per option, ξ = 0.1
+    agents 124 and 164. The bounds (ξ = 0 under 1.5, ξ = 0.1 over 10 and over 10× ξ = 0)
+    leave wide margins; a termination gradient of the wrong sign, or one that ignores ξ,
+    fails them. (By the authors' measure, completed options only, the ξ = 0.1 agents read
+    18 and 1.7: the long options are the ones an episode's end cuts off.)
     """
     configs = [preset(maze="one_room_large_obstacle", seed=s, termination_reg=xi) for xi in (0.0, 0.1) for s in (0, 1)]
     ep = OptionCriticTrainer(configs).train(6000).results(maps=False).episodes
-    late = ep[ep["steps"] > 3000].groupby("agent")["mean_option_length"].mean()
+    late = ep[ep["steps"] > 3000].groupby("agent")["mean_option_run"].mean()
     short, long = late[[0, 1]], late[[2, 3]]
     assert (short < 1.5).all(), late.tolist()
     assert (long > 10).all() and long.min() > 10 * short.max(), late.tolist()

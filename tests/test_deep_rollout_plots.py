@@ -103,7 +103,8 @@ def test_a_handset_agent_drives_east_with_one_option_that_never_ends(cfg):
     np.testing.assert_allclose(path.positions[:6], [[-2.5 + 0.5 * t, -2.5] for t in range(6)])
     np.testing.assert_array_equal(path.positions, replay_positions(cfg, path))
     np.testing.assert_allclose(path.q, np.tile([1.0, 0.0], (12, 1)))
-    assert path.option_lengths.tolist() == [12] and path.usage.tolist() == [12, 0]
+    assert path.option_lengths.tolist() == [] and path.option_runs.tolist() == [12]  # it never completed
+    assert path.usage.tolist() == [12, 0]
     assert path.total_return == pytest.approx(path.rewards.sum()) and path.rewards.shape == (12,)
     assert not path.blocked[:11].any() and path.blocked[11]  # the east wall refuses the twelfth move
     assert rollout_params(cfg, handset(cfg), max_steps=11).stuck_from is None
@@ -119,7 +120,7 @@ def test_beta_one_ends_the_option_every_step_and_the_greedy_option_is_chosen_aga
     assert path.terminations[:-1].all() and not path.terminations[-1]  # the last step ends with the episode
     assert path.n_terminations == 9 and not path.switches.any()
     np.testing.assert_array_equal(path.termination_points, path.positions[1:-1])
-    assert path.option_lengths.tolist() == [1] * 10
+    assert path.option_lengths.tolist() == [1] * 9 and path.option_runs.tolist() == [1] * 10
     np.testing.assert_allclose(path.beta, 1.0)
 
 

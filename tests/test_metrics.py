@@ -47,5 +47,9 @@ def test_option_durations():
     # option 0 for 3 steps (terminates), option 0 again for 2, option 2 for 1 (switch without β), option 1 to the end
     options = [0, 0, 0, 0, 0, 2, 1, 1]
     ends = [False, False, True, False, False, False, False, False]
-    np.testing.assert_array_equal(option_durations(options, ends), [3, 2, 1, 2])
+    np.testing.assert_array_equal(option_durations(options, ends, unfinished=True), [3, 2, 1, 2])
+    np.testing.assert_array_equal(option_durations(options, ends), [3, 2, 1])  # option 1 was cut off
+    np.testing.assert_array_equal(option_durations(options, [*ends[:-1], True]), [3, 2, 1, 2])  # β ended it
+    assert option_durations([3] * 5, [False] * 5).size == 0  # one option ran the whole episode
+    np.testing.assert_array_equal(option_durations([3] * 5, [False] * 5, unfinished=True), [5])
     assert option_durations([], []).size == 0

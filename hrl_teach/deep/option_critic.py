@@ -117,9 +117,12 @@ benchmark, the check script and the tests do).
 Results (:class:`OptionCriticResults`)
 --------------------------------------
 ``episodes``: a DataFrame, one row per finished training episode per agent (length,
-return, best path so far and the step it was found, the stopping rule's state, mean option
-length, option usage). ``agents``: one row per agent (convergence time by the authors'
-rule, best path, mean option length, its settings). ``maps``: greedy option, Q_Ω, β and
+return, best path so far and the step it was found, the stopping rule's state, option
+usage, and two option lengths: ``mean_option_length``, the mean of the *completed* options
+as the authors logged it (spec §8; the option the episode's end cut off is not counted, NaN
+when none completed), and ``mean_option_run``, every run counted, the cut-off one included).
+``agents``: one row per agent (convergence time by the authors' rule, best path, both
+option lengths averaged over episodes, its settings). ``maps``: greedy option, Q_Ω, β and
 the greedy action of every option on a grid over the maze, as arrays.
 """
 
@@ -778,7 +781,10 @@ class OptionCriticTrainer:
             agent = int(self.slot_agent[s])
             length = int(self.ep_steps[s])
             options = self.ep_options[s, :length]
-            durations = option_durations(options, self.ep_ended[s, :length])
+            ended = self.ep_ended[s, :length].copy()
+            ended[-1] = False  # the episode's end is not the option's: the last run has not completed
+            durations = option_durations(options, ended)  # the completed options (the authors' logger)
+            runs = option_durations(options, ended, unfinished=True)
             rule = self.stopping[agent]
             rule.update(length)
             record = {
@@ -795,8 +801,9 @@ class OptionCriticTrainer:
                 "best_at_step": int(rule.best_at_step),
                 "quiet_episodes": int(rule.quiet_episodes),
                 "converged": bool(rule.converged),
-                "mean_option_length": float(durations.mean()),
+                "mean_option_length": float(durations.mean()) if len(durations) else math.nan,
                 "options_completed": len(durations),
+                "mean_option_run": float(runs.mean()),
             }
             usage = np.bincount(options, minlength=self.cfg.n_options)
             record.update({f"usage_{o}": int(usage[o]) for o in range(self.cfg.n_options)})
@@ -950,6 +957,7 @@ class OptionCriticTrainer:
             "converged",
             "mean_option_length",
             "options_completed",
+            "mean_option_run",
         ] + [f"usage_{o}" for o in range(self.cfg.n_options)]
         episodes = pd.DataFrame(self.records, columns=columns)
         active = {int(a) for a in self.slot_agent}
@@ -969,6 +977,7 @@ class OptionCriticTrainer:
                     "best_at_step": int(rule.best_at_step),
                     "episodes": len(mine),
                     "mean_option_length": float(mine["mean_option_length"].mean()) if len(mine) else math.nan,
+                    "mean_option_run": float(mine["mean_option_run"].mean()) if len(mine) else math.nan,
                 }
             )
             rows.append(row)

@@ -127,8 +127,17 @@ class Rollout:
 
     @property
     def option_lengths(self) -> np.ndarray:
-        """Durations of the option runs, as the trainer's ``mean_option_length`` counts them."""
+        """Durations of the completed options, as the trainer's ``mean_option_length`` counts them.
+
+        The option still running when the episode ends is not among them (see
+        :func:`~hrl_teach.experiments.metrics.option_durations`); :attr:`option_runs` counts it.
+        """
         return option_durations(self.options, self.terminations)
+
+    @property
+    def option_runs(self) -> np.ndarray:
+        """Durations of every option run, the one the episode's end cut off included (``mean_option_run``)."""
+        return option_durations(self.options, self.terminations, unfinished=True)
 
     @property
     def usage(self) -> np.ndarray:

@@ -111,12 +111,18 @@ def convergence_time(
     return rule.total_steps, rule.converged
 
 
-def option_durations(options: Sequence[int], terminated_after: Sequence[bool]) -> np.ndarray:
-    """Durations of the completed options of one episode.
+def option_durations(
+    options: Sequence[int], terminated_after: Sequence[bool], *, unfinished: bool = False
+) -> np.ndarray:
+    """Durations of the options of one episode: the completed ones (spec §8), or all runs.
 
     ``options[t]`` is the option active at step ``t``; ``terminated_after[t]`` whether it
-    terminated after that step (β sampled at ``s_{t+1}``), the last step of the episode
-    ending every option. An option re-chosen right after terminating starts a new run.
+    terminated after that step (β sampled at ``s_{t+1}``). An option re-chosen right after
+    terminating starts a new run (the paper's ξ = 0 options average 1.03 steps although the
+    same option is often re-chosen). The option still running when the episode ends has not
+    completed: the authors' logger never records it, and neither does this function unless
+    ``unfinished=True``. The difference matters when options degenerate: an option that runs
+    a whole episode counts for nothing by the authors' measure.
     """
     options = np.asarray(options)
     ends = np.asarray(terminated_after, dtype=bool).copy()
@@ -126,6 +132,7 @@ def option_durations(options: Sequence[int], terminated_after: Sequence[bool]) -
         )
     if options.size == 0:
         return np.zeros(0, dtype=np.int64)
+    last_completes = bool(ends[-1])
     ends[-1] = True
     durations, run = [], 0
     for t in range(options.size):
@@ -133,4 +140,6 @@ def option_durations(options: Sequence[int], terminated_after: Sequence[bool]) -
         if ends[t] or (t + 1 < options.size and options[t + 1] != options[t]):
             durations.append(run)
             run = 0
+    if not (unfinished or last_completes):
+        durations.pop()  # the option the episode's end cut off
     return np.asarray(durations, dtype=np.int64)
