@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -275,3 +280,29 @@ def test_figures_write_pngs_and_return_tidy_data(tmp_path):
     assert len(maps) == (4 + 8) * 2 * 104
     assert maps["beta"].between(0, 1).all()
     assert maps.attrs["claim"] == TERMINATION_CLAIM and set(maps.attrs["tests"]) == {4, 8}
+
+
+_NO_JIT_SCRIPT = """
+import json
+from hrl_teach.envs.grid import GridMaze
+from hrl_teach.tabular import td
+from hrl_teach.tabular.bacon2017 import LEARNERS, run_goal_switch
+out = {name: run_goal_switch(name, runs=[3], n_episodes=4, switch_at=2)["steps"].tolist() for name in LEARNERS}
+env = GridMaze.classic_four_rooms()
+out["Q-learning"] = td.q_learning(env, 4, alpha=0.5, seed=3).q.tolist()
+out["SARSA eps"] = td.sarsa(env, 4, alpha=0.5, seed=3).q.tolist()
+print(json.dumps(out))
+"""
+
+
+def test_goal_switch_learners_compiled_and_interpreted_agree():
+    """Every learner of the figure (and the ε-greedy TD learners) gives the same numbers under NUMBA_DISABLE_JIT."""
+    results = {}
+    for flag in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=flag)
+        proc = subprocess.run(
+            [sys.executable, "-c", _NO_JIT_SCRIPT], check=True, env=env, timeout=600, capture_output=True, text=True
+        )
+        results[flag] = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert results["0"] == results["1"]
+    assert sum(results["0"]["SARSA(0)"][0]) > 4 * 20

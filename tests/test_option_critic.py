@@ -17,6 +17,10 @@ import numpy as np
 import pytest
 
 from hrl_teach.envs.grid import GridMaze
+from hrl_teach.tabular import actor_critic as actor_critic_module
+from hrl_teach.tabular import model as model_module
+from hrl_teach.tabular import option_critic as option_critic_module
+from hrl_teach.tabular import td
 from hrl_teach.tabular.actor_critic import actor_critic
 from hrl_teach.tabular.model import grid_model, sample_start, sample_step
 from hrl_teach.tabular.option_critic import (
@@ -443,3 +447,20 @@ def test_jit_and_numba_disable_jit_agree():
         results[flag] = json.loads(proc.stdout.strip().splitlines()[-1])
     assert results["0"] == results["1"]
     assert sum(results["0"]["paper"][0]) > 6 * 20
+
+
+@pytest.mark.parametrize(
+    "loop",
+    [
+        option_critic_module._episodes_paper_order,
+        option_critic_module._episodes_code_order,
+        actor_critic_module.run_actor_critic_episodes,
+        td.run_td_episodes,
+    ],
+    ids=lambda f: f.py_func.__name__,
+)
+def test_the_episode_loops_compile_without_reference_counting(loop):
+    # the speed of the loops (benchmarks/README.md): numba's reference counting took most of a step
+    if not model_module._NO_REFCOUNT:
+        pytest.skip("this numba has no _nrt option")
+    assert loop.targetoptions["_nrt"] is False

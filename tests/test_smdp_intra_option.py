@@ -11,7 +11,10 @@ import numpy as np
 import pytest
 
 from hrl_teach.envs.grid import GridMaze
+from hrl_teach.tabular import intra_option, model, smdp
 from hrl_teach.tabular.intra_option import (
+    _intra_option_model_step,
+    _intra_option_q_step,
     intra_option_model_learning,
     intra_option_model_update,
     intra_option_q_learning,
@@ -272,6 +275,46 @@ def test_intra_option_checkpoints_and_refusals(rooms):
         intra_option_q_learning(rooms, [*primitive_options(rooms), stochastic], 5)
     with pytest.raises(ValueError, match="behaviour"):
         intra_option_q_learning(rooms, arrays, 5, behaviour="greedy")
+
+
+# --------------------------------------------------------------------------- the loops' allocation-free updates
+def test_the_loops_in_place_updates_equal_the_library_updates_bit_for_bit():
+    """The episode loops call one-pass twins of the two updates (they must not allocate): same numbers, to the bit.
+
+    Half of the steps are blocked moves (s′ = s), where a one-pass update could read an entry it already changed.
+    """
+    rng = np.random.default_rng(0)
+    n_states, n_options, n_actions = 6, 5, 3
+    for i in range(200):
+        initiation = rng.random((n_options, n_states)) < 0.6
+        action = rng.integers(-1, n_actions, size=(n_options, n_states))
+        termination = rng.random((n_options, n_states))
+        termination[:, 0] = 1.0
+        s_tm1 = int(rng.integers(n_states))
+        s_t = s_tm1 if i % 2 else int(rng.integers(n_states))
+        a, r, discount = int(rng.integers(n_actions)), float(rng.normal()), 0.0 if i % 3 == 0 else 0.9
+        q = rng.normal(size=(n_states, n_options))
+        twin = q.copy()
+        n = intra_option_q_update(q, s_tm1, a, r, discount, s_t, initiation, action, termination, 0.3)
+        assert _intra_option_q_step(twin, s_tm1, a, r, discount, s_t, initiation, action, termination, 0.3) == n
+        assert twin.tobytes() == q.tobytes()
+        r_model, p_model = rng.normal(size=(n_options, n_states)), rng.random((n_options, n_states, n_states))
+        r_twin, p_twin = r_model.copy(), p_model.copy()
+        n = intra_option_model_update(r_model, p_model, s_tm1, a, r, 0.9, s_t, action, termination, 0.3)
+        assert _intra_option_model_step(r_twin, p_twin, s_tm1, a, r, 0.9, s_t, action, termination, 0.3) == n
+        assert r_twin.tobytes() == r_model.tobytes() and p_twin.tobytes() == p_model.tobytes()
+
+
+@pytest.mark.parametrize(
+    "loop",
+    [smdp.run_smdp_episodes, intra_option.run_intra_option_episodes, intra_option.run_intra_option_model_episodes],
+    ids=lambda f: f.py_func.__name__,
+)
+def test_the_episode_loops_compile_without_reference_counting(loop):
+    # the speed of the loops (benchmarks/README.md): numba's reference counting took most of a step
+    if not model._NO_REFCOUNT:
+        pytest.skip("this numba has no _nrt option")
+    assert loop.targetoptions["_nrt"] is False
 
 
 # --------------------------------------------------------------------------- compiled == interpreted

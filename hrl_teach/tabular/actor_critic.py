@@ -26,10 +26,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numba import njit
 
 from hrl_teach.envs.grid import GridMaze
-from hrl_teach.tabular.model import GridModel, grid_model, sample_start, sample_step
+from hrl_teach.tabular.model import GridModel, grid_model, njit_loop, sample_start, sample_step
 from hrl_teach.tabular.option_critic import (
     critic_update,
     intra_option_policy_update,
@@ -40,7 +39,7 @@ from hrl_teach.tabular.option_critic import (
 __all__ = ["ActorCriticResult", "actor_critic", "run_actor_critic_episodes"]
 
 
-@njit(cache=True)
+@njit_loop
 def run_actor_critic_episodes(
     model, theta, pi, q, v, n_episodes, lr_critic, lr_actor, gamma, temperature, baseline, rng, steps, returns
 ):

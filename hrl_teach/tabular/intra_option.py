@@ -61,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from hrl_teach.envs.grid import GridMaze
-from hrl_teach.tabular.model import GridModel, sample_categorical, sample_start, sample_step
+from hrl_teach.tabular.model import GridModel, njit_loop, sample_categorical, sample_start, sample_step
 from hrl_teach.tabular.options import Option, OptionArrays
 from hrl_teach.tabular.smdp import (
     _check_episodes,
@@ -154,13 +154,69 @@ def intra_option_model_update(r_model, p_model, s_tm1, a_tm1, r_t, gamma, s_t, a
     return n_updated
 
 
+# The loops below compile without numba's runtime (hrl_teach.tabular.model.njit_loop), so they must not
+# allocate; the two updates above allocate a scratch buffer per call. These twins give the same numbers
+# in place: every target reads only entries that the pass has not written yet (tested bit for bit).
+@njit(cache=True, inline="always")
+def _intra_option_q_step(q, s_tm1, a_tm1, r_t, discount_t, s_t, initiation, action, termination, alpha):
+    """:func:`intra_option_q_update` in one pass, without the ``targets`` buffer.
+
+    The target of option ``o`` reads ``Q(s_t, o)`` and the max, computed first; the pass has
+    changed only ``Q(s_tm1, o′)`` for options ``o′`` before ``o``, so not these, even when
+    ``s_t = s_tm1``.
+    """
+    best = max_available(q[s_t], initiation[:, s_t])
+    n_updated = 0
+    for o in range(q.shape[1]):
+        if action[o, s_tm1] == a_tm1:
+            beta = termination[o, s_t]
+            u = (1.0 - beta) * q[s_t, o] + beta * best
+            target = r_t + discount_t * u
+            q[s_tm1, o] += alpha * (target - q[s_tm1, o])
+            n_updated += 1
+    return n_updated
+
+
+@njit(cache=True, inline="always")
+def _intra_option_model_step(r_model, p_model, s_tm1, a_tm1, r_t, gamma, s_t, action, termination, alpha):
+    """:func:`intra_option_model_update` in one pass, without the ``row`` buffer.
+
+    The target of entry ``x`` of row ``s_tm1`` reads only entry ``x`` of row ``s_t``, before
+    it is written (when ``s_t = s_tm1``, it is the same entry).
+    """
+    n_options, n_states = r_model.shape
+    n_updated = 0
+    for o in range(n_options):
+        if action[o, s_tm1] != a_tm1:
+            continue
+        beta = termination[o, s_t]
+        go_on = gamma * (1.0 - beta)
+        r_target = r_t + go_on * r_model[o, s_t]
+        r_model[o, s_tm1] += alpha * (r_target - r_model[o, s_tm1])
+        for x in range(n_states):
+            target = go_on * p_model[o, s_t, x]
+            if x == s_t:
+                target += gamma * beta
+            p_model[o, s_tm1, x] += alpha * (target - p_model[o, s_tm1, x])
+        n_updated += 1
+    return n_updated
+
+
 # --------------------------------------------------------------------------- the loops
 @njit(cache=True)
 def _random_action(n_actions, rng):
     return min(n_actions - 1, int(rng.random() * n_actions))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _record(history, i, table):
+    """``history[i] = table`` for 2-D tables, element by element (the loops allocate nothing)."""
+    for x in range(table.shape[0]):
+        for y in range(table.shape[1]):
+            history[i, x, y] = table[x, y]
+
+
+@njit_loop
 def run_intra_option_episodes(
     model, options, q, n_episodes, alpha, gamma, epsilon, behaviour, rng, steps, checkpoints, q_history
 ):
@@ -172,7 +228,7 @@ def run_intra_option_episodes(
     from 1) ``q`` is copied into ``q_history[i]``. jit-compiled by Numba.
     """
     n_actions = model.direction_cdf.shape[1]
-    available = options.initiation.T.copy()  # (S, O)
+    initiation = options.initiation  # (O, S): the options available in s are initiation[:, s]
     next_checkpoint = 0
     for e in range(n_episodes):
         s = sample_start(model, rng)
@@ -183,11 +239,11 @@ def run_intra_option_episodes(
                 a = _random_action(n_actions, rng)
             else:
                 if o < 0:
-                    o = epsilon_greedy_available(q[s], available[s], epsilon, rng)
+                    o = epsilon_greedy_available(q[s], initiation[:, s], epsilon, rng)
                 a = sample_categorical(options.policy_cdf[o, s], rng)
             s_next, r, terminated, truncated = sample_step(model, s, a, t, rng)
             t += 1
-            intra_option_q_update(
+            _intra_option_q_step(
                 q,
                 s,
                 a,
@@ -206,11 +262,11 @@ def run_intra_option_episodes(
             s = s_next
         steps[e] = t
         while next_checkpoint < checkpoints.shape[0] and checkpoints[next_checkpoint] == e + 1:
-            q_history[next_checkpoint] = q
+            _record(q_history, next_checkpoint, q)
             next_checkpoint += 1
 
 
-@njit(cache=True)
+@njit_loop
 def run_intra_option_model_episodes(
     model, options, r_model, p_model, n_episodes, alpha, gamma, rng, steps, checkpoints, r_history
 ):
@@ -229,7 +285,7 @@ def run_intra_option_model_episodes(
             a = _random_action(n_actions, rng)
             s_next, r, terminated, truncated = sample_step(model, s, a, t, rng)
             t += 1
-            intra_option_model_update(
+            _intra_option_model_step(
                 r_model, p_model, s, a, r, gamma, s_next, options.action, options.termination, alpha
             )
             if terminated or truncated:
@@ -237,7 +293,7 @@ def run_intra_option_model_episodes(
             s = s_next
         steps[e] = t
         while next_checkpoint < checkpoints.shape[0] and checkpoints[next_checkpoint] == e + 1:
-            r_history[next_checkpoint] = r_model
+            _record(r_history, next_checkpoint, r_model)
             next_checkpoint += 1
 
 

@@ -18,7 +18,28 @@ from numba import njit
 
 from hrl_teach.envs.grid import GridMaze
 
-__all__ = ["GridModel", "grid_model", "sample_categorical", "sample_start", "sample_step"]
+__all__ = ["GridModel", "grid_model", "njit_loop", "sample_categorical", "sample_start", "sample_step"]
+
+
+try:  # numba's private option that compiles a function without reference counting (see njit_loop)
+    from numba.core.cpu import CPUTargetOptions
+
+    _NO_REFCOUNT = {"_nrt": False} if hasattr(CPUTargetOptions, "_nrt") else {}
+except ImportError:  # pragma: no cover - a numba without it: compile with the counting
+    _NO_REFCOUNT = {}
+
+njit_loop = njit(cache=True, **_NO_REFCOUNT)
+"""The decorator of the learners' episode loops: ``njit(cache=True, _nrt=False)``.
+
+``_nrt=False`` compiles the loop without numba's runtime (NRT), i.e. without counting the
+references to arrays. Such a loop must not allocate (``np.empty`` and the like do not
+compile); it need not, since every table arrives as an argument and lives as long as the
+call. The counting costs an atomic instruction whenever a table, a row view of it or the
+random generator is handed to a helper, and numba's pass that removes such pairs leaves
+most of them in a loop with branches: in our loops they took more than half of the time of
+a step. Nothing computed changes. The option is private (numba's own ``register_jitable``
+docstring shows it); should a numba version lack it, the loops compile with the counting.
+"""
 
 
 class GridModel(NamedTuple):

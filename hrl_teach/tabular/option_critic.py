@@ -113,7 +113,7 @@ import numpy as np
 from numba import njit
 
 from hrl_teach.envs.grid import GridMaze
-from hrl_teach.tabular.model import GridModel, grid_model, sample_start, sample_step
+from hrl_teach.tabular.model import GridModel, grid_model, njit_loop, sample_start, sample_step
 from hrl_teach.tabular.policies import argmax_random_tie, row_max
 
 __all__ = [
@@ -391,7 +391,7 @@ def run_option_critic_episodes(model, params, settings, n_episodes, rng, steps, 
         )  # fmt: skip
 
 
-@njit(cache=True)
+@njit_loop
 def _episodes_paper_order(
     model, theta, vartheta, q_u, q_omega, pi, n_episodes, lr_critic, lr_intra, lr_term, gamma,
     epsilon, tau, xi, v_mode, choose_mode, baseline, learned_q_omega, rng, steps, returns, terminations,
@@ -441,7 +441,7 @@ def _episodes_paper_order(
         terminations[e] = switches
 
 
-@njit(cache=True)
+@njit_loop
 def _episodes_code_order(
     model, theta, vartheta, q_u, q_omega, pi, n_episodes, lr_critic, lr_intra, lr_term, gamma,
     epsilon, tau, xi, v_mode, choose_mode, baseline, learned_q_omega, rng, steps, returns, terminations,

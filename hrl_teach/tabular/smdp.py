@@ -45,7 +45,7 @@ import numpy as np
 from numba import njit
 
 from hrl_teach.envs.grid import GridMaze
-from hrl_teach.tabular.model import GridModel, grid_model, sample_categorical, sample_start, sample_step
+from hrl_teach.tabular.model import GridModel, grid_model, njit_loop, sample_categorical, sample_start, sample_step
 from hrl_teach.tabular.options import Option, OptionArrays, option_arrays
 
 __all__ = [
@@ -159,24 +159,26 @@ def run_option(model, options, o, s, t, gamma, rng):
     return s, reward, discount, k, terminated, truncated
 
 
-@njit(cache=True)
+@njit_loop
 def run_smdp_episodes(model, options, q, n_episodes, alpha, gamma, epsilon, rng, steps, decisions):
     """Run ``n_episodes`` of SMDP Q-learning, updating the ``(S, O)`` table ``q`` in place.
 
     ``steps[e]`` receives the number of primitive steps of episode ``e`` and
     ``decisions[e]`` the number of options it chose. jit-compiled by Numba.
     """
-    available = options.initiation.T.copy()  # (S, O)
+    initiation = options.initiation  # (O, S): the options available in s are initiation[:, s]
     for e in range(n_episodes):
         s = sample_start(model, rng)
         t = 0
         n_decisions = 0
         while True:
-            o = epsilon_greedy_available(q[s], available[s], epsilon, rng)
+            o = epsilon_greedy_available(q[s], initiation[:, s], epsilon, rng)
             s_next, reward, discount, k, terminated, truncated = run_option(model, options, o, s, t, gamma, rng)
             t += k
             n_decisions += 1
-            smdp_q_learning_update(q, s, o, reward, 0.0 if terminated else discount, s_next, available[s_next], alpha)
+            smdp_q_learning_update(
+                q, s, o, reward, 0.0 if terminated else discount, s_next, initiation[:, s_next], alpha
+            )
             if terminated or truncated:
                 break
             s = s_next

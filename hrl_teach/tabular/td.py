@@ -26,7 +26,7 @@ import numpy as np
 from numba import njit
 
 from hrl_teach.envs.grid import GridMaze
-from hrl_teach.tabular.model import GridModel, grid_model, sample_start, sample_step
+from hrl_teach.tabular.model import GridModel, grid_model, njit_loop, sample_start, sample_step
 from hrl_teach.tabular.policies import boltzmann, epsilon_greedy, row_max
 
 __all__ = [
@@ -72,7 +72,7 @@ def _act(q_row, behaviour, epsilon, temperature, rng):
     return epsilon_greedy(q_row, epsilon, rng)
 
 
-@njit(cache=True)
+@njit_loop
 def run_td_episodes(
     model, q, n_episodes, alpha, gamma, epsilon, temperature, behaviour, on_policy, rng, steps, returns
 ):
