@@ -20,13 +20,6 @@ import numpy as np
 
 __all__ = ["main"]
 
-_REPO_FIGURES = Path(__file__).resolve().parent.parent / "figures"
-
-
-def _default_figures_dir() -> Path:
-    """``figures/`` of the source checkout when run from one, else ``./hrl_teach_figures``."""
-    return _REPO_FIGURES if (_REPO_FIGURES.parent / "pyproject.toml").exists() else Path.cwd() / "hrl_teach_figures"
-
 
 def _cmd_mazes(args: argparse.Namespace) -> int:
     from hrl_teach.envs.mazes import MAZE_NAMES, get_maze
@@ -120,8 +113,9 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
     from hrl_teach.envs.mazes import MAZE_NAMES, RobotGeometry, get_maze
     from hrl_teach.envs.render import draw_maze_figures, plot_maze, plot_path
+    from hrl_teach.figures import default_figures_dir
 
-    outdir = Path(args.figures) if args.figures else _default_figures_dir()
+    outdir = Path(args.figures) if args.figures else default_figures_dir()
     outdir.mkdir(parents=True, exist_ok=True)
     print(f"hrl_teach demo: the simulator (figures in {outdir})\n")
     for path in draw_maze_figures(outdir):
@@ -162,7 +156,9 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 
     if args.fast:
         os.environ["HRL_TEACH_FAST"] = "1"
-    outdir = Path(args.outdir) if args.outdir else _default_figures_dir()
+    from hrl_teach.figures import default_figures_dir
+
+    outdir = Path(args.outdir) if args.outdir else default_figures_dir()
     outdir.mkdir(parents=True, exist_ok=True)
     groups = args.only.split(",") if args.only else list(_FIGURE_GROUPS)
     unknown = [g for g in groups if g not in _FIGURE_GROUPS]
@@ -174,14 +170,16 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     if "sutton1999" in groups:
         from hrl_teach.tabular import sutton1999
 
-        for result in sutton1999.make_all_figures(outdir):
-            print(f"  {'✓' if result.agrees else '✗'} {result.path.name}\n      {result.claim}")
+        results = sutton1999.make_all_figures(outdir)
+    else:
+        results = []
     if "bacon2017" in groups:
         from hrl_teach.tabular import bacon2017
 
-        for frame in (bacon2017.figure_goal_switch(outdir), bacon2017.figure_termination_maps(outdir)):
-            attrs = frame.attrs
-            print(f"  {attrs.get('verdict', '?')}: {Path(attrs.get('path', '?')).name}\n      {attrs.get('claim', '')}")
+        results += [bacon2017.figure_goal_switch(outdir), bacon2017.figure_termination_maps(outdir)]
+    for result in results:
+        mark = "✓" if result.agrees else "?" if result.verdict.startswith("inconclusive") else "✗"
+        print(f"  {mark} {result.path.name} ({result.verdict})\n      {result.claim}")
     return 0
 
 

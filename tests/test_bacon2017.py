@@ -268,18 +268,20 @@ def test_hallway_termination_test(env):
 
 
 def test_figures_write_pngs_and_return_tidy_data(tmp_path):
-    data = figure_goal_switch(tmp_path, n_runs=3, n_episodes=40, switch_at=20, seed=0)
-    assert (tmp_path / "goal_switch_paper.png").stat().st_size > 10_000
+    result = figure_goal_switch(tmp_path, n_runs=3, n_episodes=40, switch_at=20, seed=0)
+    assert result.path == tmp_path / "goal_switch_paper.png" and result.path.stat().st_size > 10_000
+    data = result.data
     assert list(data.columns[:4]) == ["learner", "run", "episode", "steps"]
     assert len(data) == 4 * 3 * 40
-    assert data.attrs["claim"] == GOAL_SWITCH_CLAIM
-    assert data.attrs["verdict"].split(" (")[0] in {"agrees", "partly agrees", "does not agree", "inconclusive"}
-    assert len(data.attrs["tests"]) == 4 and data.attrs["window"] == (21, 40)
+    assert result.claim == GOAL_SWITCH_CLAIM == data.attrs["claim"]
+    assert result.verdict.split(" (")[0] in {"agrees", "partly agrees", "does not agree", "inconclusive"}
+    assert result.agrees == result.verdict.startswith("agrees")
+    assert len(result.details["tests"]) == 4 and result.details["window"] == (21, 40)
     maps = figure_termination_maps(tmp_path, n_runs=2, n_episodes=20)
-    assert (tmp_path / "termination_maps_paper.png").stat().st_size > 10_000
-    assert len(maps) == (4 + 8) * 2 * 104
-    assert maps["beta"].between(0, 1).all()
-    assert maps.attrs["claim"] == TERMINATION_CLAIM and set(maps.attrs["tests"]) == {4, 8}
+    assert maps.path == tmp_path / "termination_maps_paper.png" and maps.path.stat().st_size > 10_000
+    assert len(maps.data) == (4 + 8) * 2 * 104
+    assert maps.data["beta"].between(0, 1).all()
+    assert maps.claim == TERMINATION_CLAIM and set(maps.details["tests"]) == {4, 8}
 
 
 _NO_JIT_SCRIPT = """

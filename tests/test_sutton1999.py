@@ -11,7 +11,9 @@ from hrl_teach.tabular import sutton1999 as paper
 
 
 def test_default_outdir_is_the_repository_figures_folder():
-    assert paper.FIGURES_DIR == Path(hrl_teach.__file__).resolve().parents[1] / "figures"
+    from hrl_teach.figures import default_figures_dir
+
+    assert default_figures_dir() == Path(hrl_teach.__file__).resolve().parents[1] / "figures"
 
 
 def test_paper_constants():

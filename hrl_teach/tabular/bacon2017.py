@@ -55,6 +55,7 @@ from statsmodels.stats.multitest import multipletests
 from hrl_teach.budget import scaled
 from hrl_teach.envs.grid import BACON_GOAL_SWITCH_CELLS, CLASSIC_GOALS, GridMaze
 from hrl_teach.envs.render import plot_grid_values
+from hrl_teach.figures import FigureResult, save_figure
 from hrl_teach.tabular.actor_critic import _kwargs_from_oc, init_actor_critic, run_actor_critic_episodes
 from hrl_teach.tabular.model import GridModel, grid_model
 from hrl_teach.tabular.option_critic import (
@@ -360,6 +361,15 @@ def _window_means(data: pd.DataFrame, lo: int, hi: int) -> dict[str, float]:
     return {str(k): float(v) for k, v in sel.groupby("learner", observed=True)["steps"].mean().items()}
 
 
+def _result(path: Path, data: pd.DataFrame) -> FigureResult:
+    """The figure's result: the claim and verdict from the frame's ``attrs``, the rest as details."""
+    details = {k: v for k, v in data.attrs.items() if k not in {"claim", "verdict", "path"}}
+    verdict = data.attrs["verdict"]
+    return FigureResult(
+        path, data.attrs["claim"], agrees=verdict.startswith("agrees"), verdict=verdict, data=data, details=details
+    )
+
+
 # =========================================================================== figure: goal switch
 _COLORS = {"OC 4 options": "tab:blue", "OC 8 options": "tab:purple", "AC-PG": "tab:orange", "SARSA(0)": "tab:green"}
 
@@ -375,12 +385,13 @@ def figure_goal_switch(
     window: tuple[int, int] | None = None,
     filename: str | None = None,
     **kwargs: Any,
-) -> pd.DataFrame:
+) -> FigureResult:
     """The goal-switch figure: mean steps per episode of OC (4, 8 options), AC-PG and SARSA(0).
 
     ``n_runs`` defaults to ``scaled(350, fast=6)``. Writes ``goal_switch_<preset>.png`` into
-    ``outdir`` (nothing when ``None``) and returns :func:`goal_switch_data`'s frame, whose
-    ``attrs`` hold the paper's ``claim``, our ``verdict``, the ``tests`` table of
+    ``outdir`` (default :func:`~hrl_teach.figures.default_figures_dir`) and returns a
+    :class:`~hrl_teach.figures.FigureResult` whose ``data`` is :func:`goal_switch_data`'s
+    frame and whose ``details`` (also the frame's ``attrs``) hold the ``tests`` table of
     :func:`recovery_test` (as records) over ``window`` (default: the 100 episodes after the
     switch), the ``window_means`` before and after, and the settings. The figure shows the
     mean over runs with a band of ±1 standard error, on a log axis as in the paper.
@@ -407,14 +418,10 @@ def figure_goal_switch(
                          "seed": seed, **{k: v for k, v in kwargs.items()}},
         }
     )  # fmt: skip
-    if outdir is not None:
-        figure = _draw_goal_switch(data, switch_at, window, table, verdict, preset)
-        outdir = Path(outdir)
-        outdir.mkdir(parents=True, exist_ok=True)
-        path = outdir / (filename or f"goal_switch_{preset}.png")
-        figure.savefig(path, dpi=120, bbox_inches="tight")
-        data.attrs["path"] = str(path)
-    return data
+    figure = _draw_goal_switch(data, switch_at, window, table, verdict, preset)
+    path = save_figure(figure, outdir, filename or f"goal_switch_{preset}.png")
+    data.attrs["path"] = str(path)
+    return _result(path, data)
 
 
 def _draw_goal_switch(
@@ -539,14 +546,16 @@ def figure_termination_maps(
     preset: str = "paper",
     filename: str | None = None,
     **oc_overrides: Any,
-) -> pd.DataFrame:
+) -> FigureResult:
     """Termination maps β_ω(s) of a trained Option-Critic with 4 and with 8 options (run 0 drawn).
 
     Trains ``n_runs`` (default ``scaled(20, fast=3)``) agents per option count for
     ``n_episodes`` on the east-hallway goal, draws run 0's maps (one panel per option, a
     shared 0–1 colour scale), and tests the paper's claim with
-    :func:`hallway_termination_test` over the runs. Returns a tidy frame (n_options, run,
-    option, state, row, col, beta) with ``attrs`` ``claim``, ``verdict`` and ``tests``.
+    :func:`hallway_termination_test` over the runs. Writes ``termination_maps_<preset>.png``
+    into ``outdir`` (default :func:`~hrl_teach.figures.default_figures_dir`) and returns a
+    :class:`~hrl_teach.figures.FigureResult` whose ``data`` is a tidy frame (n_options, run,
+    option, state, row, col, beta) and whose ``details`` hold the ``tests`` and settings.
     """
     n_runs = scaled(20, fast=3) if n_runs is None else int(n_runs)
     _, dynamics, _ = _setup(preset, None, None, {})
@@ -594,14 +603,10 @@ def figure_termination_maps(
                          "seed": seed, **oc_overrides},
         }
     )  # fmt: skip
-    if outdir is not None:
-        figure = _draw_termination_maps(grid, maps, tests, verdict, preset, n_episodes)
-        outdir = Path(outdir)
-        outdir.mkdir(parents=True, exist_ok=True)
-        path = outdir / (filename or f"termination_maps_{preset}.png")
-        figure.savefig(path, dpi=120, bbox_inches="tight")
-        data.attrs["path"] = str(path)
-    return data
+    figure = _draw_termination_maps(grid, maps, tests, verdict, preset, n_episodes)
+    path = save_figure(figure, outdir, filename or f"termination_maps_{preset}.png")
+    data.attrs["path"] = str(path)
+    return _result(path, data)
 
 
 def _draw_termination_maps(

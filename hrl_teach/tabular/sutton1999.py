@@ -1,10 +1,10 @@
 r"""The classic results of Sutton, Precup & Singh (1999), "Between MDPs and semi-MDPs", one function per figure.
 
 Each ``figure_*`` function computes its experiment, writes a PNG into ``outdir``
-(default: the repository's ``figures/`` folder, found from this file's location, never
-the current directory) and returns a :class:`FigureResult`: the numbers behind the
-picture, the paper's claim and whether ours agrees (the same sentence is printed under
-the figure). Sizes follow :func:`hrl_teach.budget.scaled`: ``HRL_TEACH_FAST=1`` shrinks
+(default: the checkout's ``figures/`` folder, see :func:`hrl_teach.figures.default_figures_dir`)
+and returns a :class:`~hrl_teach.figures.FigureResult`: the numbers behind the picture, the
+paper's claim and whether ours agrees (the same sentence is printed under the figure), as
+every figure function of the library does. Sizes follow :func:`hrl_teach.budget.scaled`: ``HRL_TEACH_FAST=1`` shrinks
 the learning experiments.
 
 The rooms example (the paper's Fig. 2)
@@ -42,7 +42,6 @@ on entering the goal, which ends the episode; ``γ = 0.9``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -53,6 +52,7 @@ from matplotlib.patches import Circle
 from hrl_teach.budget import scaled
 from hrl_teach.envs.grid import GridMaze
 from hrl_teach.envs.render import plot_grid
+from hrl_teach.figures import FigureResult, save_figure
 from hrl_teach.tabular.intra_option import intra_option_q_learning
 from hrl_teach.tabular.options import (
     CLASSIC_HALLWAYS,
@@ -69,7 +69,6 @@ from hrl_teach.tabular.smdp import smdp_q_learning
 __all__ = [
     "ALPHAS_FIG6",
     "EPSILON",
-    "FIGURES_DIR",
     "G1",
     "G2",
     "GAMMA",
@@ -83,9 +82,6 @@ __all__ = [
     "rooms_env",
     "smoothed_learning_curve",
 ]
-
-#: Where figures go by default: ``figures/`` at the repository root (from this file, not the cwd).
-FIGURES_DIR = Path(__file__).resolve().parents[2] / "figures"
 
 #: The hallway goal G1 (the east hallway) and the room goal G2 (our reading of the paper's Fig. 2).
 G1: tuple[int, int] = CLASSIC_HALLWAYS["east"]
@@ -105,22 +101,7 @@ ALPHAS_FIG6: dict[tuple[str, str], float] = {
     ("G2", "A∪H"): 1 / 4,
 }
 
-_DPI = 120
 _SET_COLORS = {"A": "tab:blue", "H": "tab:orange", "A∪H": "tab:green"}
-
-
-@dataclass
-class FigureResult:
-    """What a figure function returns."""
-
-    path: Path
-    """The PNG written."""
-    claim: str
-    """The paper's claim and whether ours agrees (also printed under the figure)."""
-    agrees: bool
-    """Whether every check of the claim passed."""
-    data: dict[str, Any] = field(default_factory=dict)
-    """The numbers behind the figure."""
 
 
 # =========================================================================== shared pieces
@@ -132,19 +113,6 @@ def rooms_env(goal: tuple[int, int] = G1, *, slip: float | None = None, start: A
 def _option_sets(env: GridMaze) -> dict[str, list]:
     primitive, hallway = primitive_options(env), hallway_options(env)
     return {"A": primitive, "H": hallway, "A∪H": primitive + hallway}
-
-
-def _outdir(outdir: str | Path | None) -> Path:
-    path = FIGURES_DIR if outdir is None else Path(outdir)
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
-def _save(figure: Figure, outdir: str | Path | None, name: str) -> Path:
-    path = _outdir(outdir) / name
-    figure.savefig(path, dpi=_DPI, bbox_inches="tight")
-    figure.clear()
-    return path
 
 
 def _claim_text(figure: Figure, claim: str, y: float = 0.0) -> None:
@@ -241,7 +209,7 @@ def figure_4_svi_primitive_vs_hallway(outdir: str | Path | None = None, *, gamma
     )
     figure.subplots_adjust(left=0.01, right=0.99, top=0.91, bottom=0.12, wspace=0.04, hspace=0.12)
     _claim_text(figure, claim, y=0.095)
-    path = _save(figure, outdir, "sutton1999_fig4_svi_primitive_vs_hallway.png")
+    path = save_figure(figure, outdir, "sutton1999_fig4_svi_primitive_vs_hallway.png")
     data = {
         "primitive_history": prim.history,
         "hallway_history": hall.history,
@@ -252,7 +220,7 @@ def figure_4_svi_primitive_vs_hallway(outdir: str | Path | None = None, *, gamma
         "deterministic_hallway_history": det_hall.history,
         "checks": checks,
     }
-    return FigureResult(path, claim, agrees, data)
+    return FigureResult(path, claim, agrees, data=data)
 
 
 # =========================================================================== Fig. 5
@@ -301,7 +269,7 @@ def figure_5_svi_goal_in_room(outdir: str | Path | None = None, *, gamma: float 
     figure.suptitle(f"Synchronous value iteration over A∪H, goal G2 {G2} inside the SE room, γ = {gamma}", fontsize=11)
     figure.subplots_adjust(left=0.01, right=0.99, top=0.86, bottom=0.2, wspace=0.04)
     _claim_text(figure, claim, y=0.17)
-    path = _save(figure, outdir, "sutton1999_fig5_svi_goal_in_room.png")
+    path = save_figure(figure, outdir, "sutton1999_fig5_svi_goal_in_room.png")
     data = {
         "union_history": both.history,
         "primitive_history": prim.history,
@@ -311,7 +279,7 @@ def figure_5_svi_goal_in_room(outdir: str | Path | None = None, *, gamma: float 
         "union_n_iter": both.n_iter,
         "checks": checks,
     }
-    return FigureResult(path, claim, agrees, data)
+    return FigureResult(path, claim, agrees, data=data)
 
 
 # =========================================================================== Fig. 6
@@ -416,9 +384,9 @@ def figure_6_smdp_q_learning(
     )
     figure.tight_layout(rect=(0, 0.1, 1, 0.96))
     _claim_text(figure, claim, y=0.09)
-    path = _save(figure, outdir, "sutton1999_fig6_smdp_q_learning.png")
+    path = save_figure(figure, outdir, "sutton1999_fig6_smdp_q_learning.png")
     data = {"curves": curves, "early": early, "late": late, "n_runs": n_runs, "checks": checks}
-    return FigureResult(path, claim, agrees, data)
+    return FigureResult(path, claim, agrees, data=data)
 
 
 # =========================================================================== Fig. 10
@@ -521,7 +489,7 @@ def figure_10_intra_option_values(
     )
     figure.tight_layout(rect=(0, 0.12, 1, 0.95))
     _claim_text(figure, claim, y=0.11)
-    path = _save(figure, outdir, "sutton1999_fig10_intra_option_values.png")
+    path = save_figure(figure, outdir, "sutton1999_fig10_intra_option_values.png")
     data = {
         "episodes": points,
         "rms_error": rms_mean,
@@ -531,7 +499,7 @@ def figure_10_intra_option_values(
         "g2_true": true_g2,
         "checks": checks,
     }
-    return FigureResult(path, claim, agrees, data)
+    return FigureResult(path, claim, agrees, data=data)
 
 
 def make_all_figures(outdir: str | Path | None = None) -> list[FigureResult]:
