@@ -441,7 +441,7 @@ def test_unknown_exercise_and_nameless_function():
 def test_compare_values_handles_containers_and_scalars():
     assert core.compare_values((1.0, np.zeros(2)), (1.0, np.zeros(2)), "out") == []
     assert core.compare_values([1.0], (1.0, 2.0), "out")[0].kind == "type"
-    assert core.compare_values({"a": 1.0}, {"a": 2.0}, "out")[0].text.startswith("out['a'] differs")
+    assert core.compare_values({"a": 1.0}, {"a": 2.0}, "out")[0].text.startswith("a (in out) differs")
     assert core.compare_values(np.array([0.5]), 0.5, "x")[0].kind == "shape"
     assert core.compare_values(np.float64(0.5), 0.5, "x") == []
     assert core.compare_values("0.5", 0.5, "x")[0].kind == "type"

@@ -4,15 +4,13 @@ library's PPOTrainer as its own do."""
 
 from __future__ import annotations
 
-from unittest import mock
-
 import numpy as np
 import pytest
 import torch
 
 from hrl_teach import homework as hw
 from hrl_teach.deep import ppo, ppo_losses
-from hrl_teach.deep.ppo import PPOConfig, PPOTrainer
+from hrl_teach.deep.ppo import PPOConfig, PPOLosses, PPOTrainer
 from hrl_teach.homework.exercises import ppo as ex
 
 NAMES = ["gae_advantages", "clipped_policy_loss", "normalize_advantages"]
@@ -335,12 +333,14 @@ TINY = PPOConfig(
 )
 
 
-def _train(patches, iterations=3):
-    trainer = PPOTrainer.from_seeds(TINY, [0, 1])
-    if not patches:
-        return trainer.train(max_iterations=iterations) and trainer
-    with mock.patch.multiple(ppo, **patches):
-        trainer.train(max_iterations=iterations)
+_LOSS_FIELDS = {"gae_advantages": "gae", "clipped_policy_loss": "policy", "normalize_advantages": "normalize"}
+
+
+def _train(functions, iterations=3):
+    """Train the tiny batch with some of the trainer's functions replaced (``PPOLosses``, as the notebook does)."""
+    losses = PPOLosses(**{_LOSS_FIELDS[name]: fn for name, fn in functions.items()})
+    trainer = PPOTrainer.from_seeds(TINY, [0, 1], losses=losses)
+    trainer.train(max_iterations=iterations)
     return trainer
 
 

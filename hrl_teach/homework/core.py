@@ -451,7 +451,8 @@ def compare_values(got: Any, want: Any, what: str, *, rtol: float = 1e-6, atol: 
             return [Mismatch("type", f"{what} is {describe(got)}; expected a dict with keys {sorted(want)}")]
         found = []
         for key in want:
-            found += compare_values(got[key], want[key], f"{what}[{key!r}]", rtol=rtol, atol=atol)
+            name = f"{key} (in {what})" if isinstance(key, str) else f"{what}[{key!r}]"
+            found += compare_values(got[key], want[key], name, rtol=rtol, atol=atol)
         return found
     if got is None:
         return [Mismatch("none", f"{what} is None; expected {describe(want)} (did you forget `return`?)")]
