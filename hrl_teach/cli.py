@@ -209,6 +209,19 @@ def _train_configs(args: argparse.Namespace) -> list:
     ]
 
 
+#: What a run folder holds (``--fresh`` deletes these, nothing else).
+_RUN_FILES = (
+    "job.json",
+    "checkpoint.pt",
+    "checkpoint.pt.partial",
+    "episodes.csv",
+    "agents.csv",
+    "updates.csv",
+    "maps.npz",
+    "learning_curves.png",
+)
+
+
 def _cmd_train(args: argparse.Namespace) -> int:
     import matplotlib
 
@@ -223,7 +236,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except (TypeError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    import torch
+
+    torch.set_num_threads(args.threads)  # the networks are small: more threads only add overhead
     out = Path(args.out) if args.out else Path("results") / f"{args.agent}-{args.maze}"
+    if args.fresh:
+        for name in _RUN_FILES:
+            (out / name).unlink(missing_ok=True)
     print(f"Training {len(configs)} {args.agent} agent(s) on {args.maze} in lockstep; run folder {out}")
     try:
         run = train_resumable(configs, out, checkpoint_every=args.checkpoint_every, max_steps=args.max_steps)
@@ -307,6 +326,8 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--max-steps", type=int, help="stop this call after this many steps (resume later)")
     train.add_argument("--checkpoint-every", type=int, default=50_000, help="steps between checkpoints")
     train.add_argument("--out", help="run folder (default results/<agent>-<maze>)")
+    train.add_argument("--fresh", action="store_true", help="start over: delete the folder's run files first")
+    train.add_argument("--threads", type=int, default=1, help="torch threads (default 1, fastest for these nets)")
     train.set_defaults(func=_cmd_train)
     homework = sub.add_parser("homework", help="check or grade exercises (python -m hrl_teach.homework)")
     homework.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of python -m hrl_teach.homework")

@@ -80,3 +80,8 @@ def test_train_runs_resumes_and_refuses_bad_settings(tmp_path, capsys):
     assert "Option-Critic settings" in capsys.readouterr().err
     assert main(["train", "option-critic", "--seeds", "7", "--out", str(out)]) == 2
     assert "holds another run" in capsys.readouterr().err
+    (out / "notes.txt").write_text("mine")
+    assert main(["train", "option-critic", "--seeds", "7", "--max-steps", "300", "--fresh", "--out", str(out)]) == 0
+    fresh = capsys.readouterr().out
+    assert "Training 1 option-critic agent(s)" in fresh and "resumed" not in fresh
+    assert (out / "notes.txt").read_text() == "mine"  # --fresh deletes the run's files only
