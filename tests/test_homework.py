@@ -4,6 +4,7 @@ broken submissions."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 import shutil
@@ -63,9 +64,13 @@ def test_every_known_mistake_is_distinguishable(name, diagnostic):
     assert all(obs is not None for obs in mine), f"variant {diagnostic} fails on some case"
 
     def differ(a, b):
-        if ex.compare is None:  # runs: compare them as the check compares a student's run
+        if ex.predict is None:  # observations of the kind a student's run gives: compare them as the check does
             return any(ex.mismatches(x, y, c) for x, y, c in zip(a, b, prepared.cases, strict=True))
-        return any(not np.allclose(x, y, atol=0.01) for x, y in zip(a, b, strict=True))  # probabilities
+        # `predict` gives the oracle's answer, not an observation (ε-greedy: exact action probabilities), and
+        # `compare` tests an observation against it; two predictions are compared here as numbers.
+        for x in (*a, *b):
+            assert np.asarray(x).dtype.kind in "biuf", f"{name}: the test compares predictions as numeric arrays"
+        return any(not np.allclose(x, y, atol=0.01) for x, y in zip(a, b, strict=True))
 
     assert differ(mine, prepared.expected), f"{diagnostic} agrees with the reference on every case"
     for other in diags:
@@ -510,6 +515,135 @@ def test_a_tensor_input_changed_in_place_is_named():
 
     result = hw.check(sums_in_place, ex)
     assert not result.passed and "you changed `x` in place: entry [0] went from 1 to 0" in result.message
+
+
+# ----------------------------------------------------------------------------- checking gradients
+def _toy_loss(w, b, target):
+    """A loss that trains w and b towards a fixed target: the target must get no gradient."""
+    return ((w + b - target.detach()) ** 2).sum(-1)
+
+
+def _toy_loss_exercise(**changes):
+    import torch
+
+    def tensor(rng, shape):
+        return torch.tensor(np.round(rng.normal(size=shape), 2), dtype=torch.float64, requires_grad=True)
+
+    def cases(rng):
+        return [
+            core.Case({"w": tensor(rng, (2, 3)), "b": tensor(rng, (3,)), "target": tensor(rng, (2, 3))}, "a batch"),
+            core.Case({"w": tensor(rng, (4,)), "b": tensor(rng, (4,)), "target": tensor(rng, (4,))}, "one row"),
+        ]
+
+    fields = {
+        "name": "toy_loss",
+        "signature": "toy_loss(w, b, target) -> loss",
+        "summary": "Σ (w + b − target)², target detached",
+        "reference": _toy_loss,
+        "make_cases": cases,
+        "returns": "the loss",
+        "gradients": ("w", "b", "target"),
+    }
+    return hw.Exercise(**{**fields, **changes})
+
+
+def test_a_loss_with_the_right_gradients_passes():
+    import torch
+
+    ex = _toy_loss_exercise()
+    assert hw.check(_toy_loss, ex).passed
+    assert hw.check(lambda w, b, target: (w + b - target.detach()).pow(2).sum(-1).float(), ex).passed
+    run = core.run_with_gradients(_toy_loss, ex.make_cases(np.random.default_rng(0))[1], ex.gradients)
+    assert run.graph and set(run.gradients) == {"w", "b", "target"} and not run.gradients["target"].any()
+    np.testing.assert_allclose(run.gradients["w"], run.gradients["b"])
+    assert not isinstance(run.value, torch.Tensor) or not run.value.requires_grad  # no graph is kept
+
+
+def test_a_detached_input_gets_no_gradient_and_is_told_so():
+    result = hw.check(lambda w, b, target: ((w.detach() + b - target.detach()) ** 2).sum(-1), _toy_loss_exercise())
+    assert result.status == "failed" and result.diagnostic is None
+    assert result.message.startswith("Right values, wrong gradient.")
+    assert "no gradient reaches `w`: something between it and the loss cuts the graph" in result.message
+    assert "`.detach()`, `.item()`, NumPy, `torch.no_grad()`" in result.message
+    assert "∂(Σ loss)/∂w is [[" in result.message
+
+
+def test_a_loss_in_numpy_or_detached_is_told_it_has_no_gradient():
+    import torch
+
+    def in_numpy(w, b, target):
+        return ((w.detach().numpy() + b.detach().numpy() - target.detach().numpy()) ** 2).sum(-1)
+
+    def under_no_grad(w, b, target):
+        with torch.no_grad():
+            return _toy_loss(w, b, target)
+
+    for fn, what in [(in_numpy, "a NumPy array"), (under_no_grad, "a tensor that does not require grad")]:
+        result = hw.check(fn, _toy_loss_exercise())
+        assert result.status == "failed" and result.summary == "Returned a loss without a gradient.", result
+        assert what in result.message
+        assert "cannot reach `w` and `b`" in result.message  # not `target`, which must get none
+    wrong_too = hw.check(lambda w, b, target: _toy_loss(w, b, target).detach().sum().item(), _toy_loss_exercise())
+    assert wrong_too.summary == "Returned a loss without a gradient." and "a plain number" in wrong_too.message
+
+
+def test_a_gradient_leaking_into_an_input_that_must_get_none_is_named():
+    def leaks(w, b, target):
+        return ((w + b - target) ** 2).sum(-1)
+
+    result = hw.check(leaks, _toy_loss_exercise())
+    assert result.message.startswith("Right values, wrong gradient.")
+    assert "`target` gets a gradient it must not get: detach it wherever it enters the loss" in result.message
+
+    def halved(w, b, target):
+        d = w + b - target.detach()
+        return (d.detach() * d).sum(-1)
+
+    result = hw.check(halved, _toy_loss_exercise())
+    assert result.message.startswith("Right values, wrong gradient.")
+    assert "the gradient on `w` is not the reference's" in result.message
+
+
+def test_a_known_mistake_can_be_one_of_gradients_alone():
+    message = "Did not detach the target. The target is fixed: use target.detach()."
+    ex = _toy_loss_exercise(
+        diagnostics=[hw.Diagnostic("target_not_detached", lambda w, b, t: ((w + b - t) ** 2).sum(-1), message)]
+    )
+    result = hw.check(lambda w, b, target: ((target - w - b) ** 2).sum(-1), ex)
+    assert result.diagnostic == "target_not_detached" and result.message == message
+    assert hw.check(_toy_loss, ex).passed
+    wrong = hw.check(lambda w, b, target: ((w + 2 * b - target.detach()) ** 2).sum(-1), ex)
+    assert wrong.diagnostic is None and wrong.message.startswith("Wrong values on 2 of 2 cases.")
+    assert "∂(Σ loss)/∂b differs" in wrong.message
+
+
+def test_gradients_of_a_max_can_be_compared_tie_invariantly():
+    import torch
+
+    def cases(rng):
+        x = torch.tensor([[1.0, 3.0, 3.0], [2.0, 0.0, 1.0]], dtype=torch.float64, requires_grad=True)
+        return [core.Case({"x": x}, "a tie in the first row", frozenset({"ties"}))]
+
+    ex = hw.Exercise(
+        "toy_max", "toy_max(x) -> max", "the row maxima", lambda x: x.amax(-1), cases, gradients=("x",),
+        tie_invariant=("x",),
+    )  # fmt: skip
+    assert hw.check(lambda x: x.max(-1).values, ex).passed  # the whole gradient on one of the tied entries
+    strict = hw.check(lambda x: x.max(-1).values, dataclasses.replace(ex, tie_invariant=()))
+    assert strict.message.startswith("Right values, wrong gradient.")
+    grad = torch.tensor([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    np.testing.assert_allclose(core._tie_invariant(grad, cases(None)[0].kwargs["x"]), [[0, 0.5, 0.5], [1, 0, 0]])
+
+
+def test_gradient_settings_are_checked_when_an_exercise_is_made():
+    with pytest.raises(ValueError, match="must be among gradients"):
+        _toy_loss_exercise(tie_invariant=("x",))
+    with pytest.raises(ValueError, match="default observe"):
+        _toy_loss_exercise(observe=core.run_function)
+    with pytest.raises(TypeError, match="tuples of names"):
+        _toy_loss_exercise(gradients="w")
+    with pytest.raises(ValueError, match="not a tensor with requires_grad=True"):
+        hw.check(_toy_loss, _toy_loss_exercise(gradients=("w", "nope")))
 
 
 # =========================================================================== grading

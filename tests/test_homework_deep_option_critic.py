@@ -10,6 +10,7 @@ import torch
 
 from hrl_teach import homework as hw
 from hrl_teach.deep import oc_losses as L
+from hrl_teach.homework import core
 from hrl_teach.homework.exercises import deep_option_critic as ex
 
 NAMES = ["oc_critic_target", "oc_termination_loss", "oc_policy_loss"]
@@ -277,4 +278,5 @@ def test_policy_loss_that_trains_the_critic_through_the_advantage():
 def test_gradients_at_tied_maxima_do_not_depend_on_the_subgradient():
     q = torch.tensor([[2.0, 1.0, 2.0], [0.0, 3.0, 1.0]])
     grad = torch.tensor([[-1.0, 0.5, 0.0], [0.2, -0.3, 0.1]])
-    np.testing.assert_allclose(ex._tie_invariant(grad, q).numpy(), [[-0.5, 0.5, -0.5], [0.2, -0.3, 0.1]])
+    np.testing.assert_allclose(core._tie_invariant(grad, q).numpy(), [[-0.5, 0.5, -0.5], [0.2, -0.3, 0.1]])
+    assert hw.get_exercise("oc_termination_loss").tie_invariant == ("q_tm1",)

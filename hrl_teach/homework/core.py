@@ -21,6 +21,18 @@ variant's message. Otherwise a generic message says what differs (shape, dtype, 
 input was changed in place, which entry is off and by how much) and, when the wrong cases
 share a tag ("terminal", "ties", …), what those cases have in common.
 
+Losses are checked for their gradients too. An exercise that names tensor inputs in
+``gradients`` (``gradients=("beta_tm1", "q_tm1")``) has the cases give those inputs with
+``requires_grad=True``; after each call the check asks autograd for ∂(Σ output)/∂input of
+the student's, the reference's and every variant's output, and compares those gradients
+like values (``tie_invariant`` names inputs the loss takes a max over, whose gradients at
+tied maxima are averaged, since any split among them is a valid subgradient). So a loss
+with the right values that detaches the wrong thing is caught, a known mistake can be one
+of gradients alone (a variant with a ``.detach()`` too many or too few), and the messages
+say which gradient is wrong and why: none reaches ``x`` (something cuts the graph), ``x``
+gets one it must not get (detach it), or it is simply not the reference's; a loss
+returned as NumPy, a float or a detached tensor is told it has no gradient.
+
 Statistical exercises (a policy that samples an action) change what "what it did" means:
 an exercise may give its own ``observe`` (run the function many times and count actions),
 an ``oracle`` (the exact action probabilities) and ``compare`` (a frequency test with a
@@ -63,6 +75,7 @@ __all__ = [
     "reference",
     "register",
     "run_function",
+    "run_with_gradients",
     "student_trace",
     "time_limit",
 ]
@@ -120,6 +133,10 @@ class Run:
     error: BaseException | None = None
     trace: str = ""
     seconds: float = 0.0
+    gradients: dict[str, np.ndarray] | None = None
+    """For an exercise with ``gradients``: ∂(Σ value)/∂name of each, as NumPy (zeros where none reaches it)."""
+    graph: bool = True
+    """False when the exercise checks gradients and the value is no tensor autograd can differentiate."""
 
 
 @dataclass(frozen=True)
@@ -143,8 +160,9 @@ class Exercise:
     """A function students write, how to check it, and the mistakes the check recognises.
 
     The defaults fit a deterministic function checked by its return value and its array
-    arguments; ``observe``/``oracle``/``compare`` replace the parts a statistical
-    exercise needs (see :mod:`hrl_teach.homework.exercises.tabular`, ``epsilon_greedy``).
+    arguments; ``gradients`` adds the gradients of a torch loss to what is compared (see
+    :func:`run_with_gradients`); ``observe``/``oracle``/``compare`` replace the parts a
+    statistical exercise needs (see :mod:`hrl_teach.homework.exercises.tabular`, ``epsilon_greedy``).
     """
 
     name: str
@@ -178,21 +196,40 @@ class Exercise:
     """How the oracle (or a variant) gives the expected observation; default ``observe``."""
     compare: Callable[[Any, Any, Case], list[Mismatch]] | None = None
     """Mismatches between an observation and an expected one; default :meth:`compare_runs`."""
+    gradients: tuple[str, ...] = ()
+    """Tensor inputs (``requires_grad=True`` in every case) whose ∂(Σ return value)/∂input must be the
+    reference's; a zero gradient is expected where the reference detaches the input. See :func:`run_with_gradients`."""
+    tie_invariant: tuple[str, ...] = ()
+    """Inputs among ``gradients`` that the function takes a max over (the last axis): their gradients are
+    compared averaged over tied maxima, so ``x.max(-1)`` and ``x.amax(-1)`` both pass."""
     notebook: str = ""
     """Where the exercise is taught."""
+
+    def __post_init__(self) -> None:
+        if isinstance(self.gradients, str) or isinstance(self.tie_invariant, str):
+            raise TypeError(f"exercise {self.name!r}: gradients and tie_invariant are tuples of names, not strings")
+        if not set(self.tie_invariant) <= set(self.gradients):
+            raise ValueError(f"exercise {self.name!r}: tie_invariant {self.tie_invariant} must be among gradients")
+        if self.gradients and (self.observe or self.predict or self.compare):
+            raise ValueError(f"exercise {self.name!r}: gradients work with the default observe, predict and compare")
 
     # ------------------------------------------------------------------ the parts, with defaults
     def run_student(self, fn: Callable[..., Any], case: Case, limit: float | None) -> Any:
         if self.observe is not None:
             return self.observe(fn, case, limit)
-        return run_function(fn, case, limit)
+        return self._run(fn, case, limit)
 
     def expected(self, impl: Callable[..., Any], case: Case) -> Any:
         if self.predict is not None:
             return self.predict(impl, case)
         if self.observe is not None:
             return self.observe(impl, case, None)
-        return run_function(impl, case, None)
+        return self._run(impl, case, None)
+
+    def _run(self, fn: Callable[..., Any], case: Case, limit: float | None) -> Run:
+        if self.gradients:
+            return run_with_gradients(fn, case, self.gradients, self.tie_invariant, limit)
+        return run_function(fn, case, limit)
 
     def mismatches(self, got: Any, want: Any, case: Case) -> list[Mismatch]:
         if self.compare is not None:
@@ -206,6 +243,14 @@ class Exercise:
         if got.error is not None:
             return [Mismatch("error", f"raised {type(got.error).__name__}: {got.error}")]
         found = compare_values(got.value, want.value, self.returns, rtol=self.rtol, atol=self.atol)
+        for name in self.gradients:
+            g, w = (got.gradients or {}).get(name), (want.gradients or {}).get(name)
+            if g is None or w is None:
+                continue  # a run that raised has no gradients
+            found += [
+                Mismatch("gradient", m.text)
+                for m in compare_values(g, w, self.gradient_text(name), rtol=self.rtol, atol=self.atol)
+            ]
         for name, original in case.kwargs.items():
             if not isinstance(original, np.ndarray) and not hasattr(original, "detach"):
                 continue  # numbers and other values cannot be changed in place
@@ -237,6 +282,11 @@ class Exercise:
     @property
     def the_oracle(self) -> Callable[..., Any]:
         return self.reference if self.oracle is None else self.oracle
+
+    def gradient_text(self, name: str) -> str:
+        """How messages write a checked gradient: ``∂(Σ ℓ_β)/∂q_tm1``."""
+        symbol = self.returns.removeprefix("the ")
+        return f"∂(Σ {symbol})/∂{name}"
 
 
 # =========================================================================== registry
@@ -321,6 +371,13 @@ def _prepared(ex: Exercise) -> _Prepared:
     cases = list(ex.make_cases(np.random.default_rng(ex.seed)))
     if not cases:
         raise ValueError(f"exercise {ex.name!r} made no cases")
+    for case in cases:
+        for name in ex.gradients:
+            if not getattr(case.kwargs.get(name), "requires_grad", False):
+                raise ValueError(
+                    f"exercise {ex.name!r} checks the gradient on {name!r}, but in case {case.label!r} it is not a "
+                    "tensor with requires_grad=True"
+                )
     expected = [ex.expected(ex.the_oracle, case) for case in cases]
     for case, want in zip(cases, expected, strict=True):
         if isinstance(want, Run) and want.error is not None:
@@ -379,6 +436,66 @@ def run_function(fn: Callable[..., Any], case: Case, limit: float | None = None)
     except BaseException as exc:  # a student's code may raise anything, SystemExit included
         return Run(args=args, error=exc, trace=student_trace(exc), seconds=time.perf_counter() - start)
     return Run(value=value, args=args, seconds=time.perf_counter() - start)
+
+
+def run_with_gradients(
+    fn: Callable[..., Any],
+    case: Case,
+    names: Sequence[str],
+    tie_invariant: Sequence[str] = (),
+    limit: float | None = None,
+) -> Run:
+    """:func:`run_function`, then ∂(Σ value)/∂name for each of ``names`` (tensor arguments), into ``Run.gradients``.
+
+    A gradient that does not reach an input counts as zero. A value that is no tensor
+    autograd can differentiate (NumPy, a float, ``.detach()``-ed, computed under
+    ``torch.no_grad()``) has zero gradients and ``Run.graph`` False. An error raised by
+    autograd (a tensor the graph needs was changed in place) is the run's error. The
+    gradients of the inputs in ``tie_invariant`` are averaged over each row's tied maxima
+    (:func:`_tie_invariant`).
+    """
+    import torch
+
+    run = run_function(fn, case, limit)
+    if run.error is not None:
+        return run
+    inputs = [run.args[name] for name in names]
+    value = run.value
+    grads: list[Any] = [None] * len(inputs)
+    run.graph = isinstance(value, torch.Tensor) and value.requires_grad
+    if run.graph:
+        wanted = [i for i, x in enumerate(inputs) if isinstance(x, torch.Tensor) and x.requires_grad]
+        try:
+            found = torch.autograd.grad(value.sum(), [inputs[i] for i in wanted], allow_unused=True)
+        except Exception as exc:  # a graph the student's code broke
+            note = "\n(raised by autograd, computing the gradient of what your function returned)"
+            return Run(args=run.args, error=exc, trace=student_trace(exc) + note, seconds=run.seconds)
+        for i, grad in zip(wanted, found, strict=True):
+            grads[i] = grad
+        run.value = value.detach()
+    run.gradients = {}
+    for name, x, grad in zip(names, inputs, grads, strict=True):
+        grad = torch.zeros_like(x) if grad is None else grad.detach()
+        if name in tie_invariant:
+            grad = _tie_invariant(grad, x)
+        run.gradients[name] = grad.cpu().numpy().astype(float)
+    return run
+
+
+def _tie_invariant(grad: Any, x: Any) -> Any:
+    """``grad`` with its entries at the tied maxima of each row (last axis) of ``x`` replaced by their mean.
+
+    Where several entries tie for ``x.max(-1)``, ``x.max(dim=-1)`` sends the gradient of the
+    max to one of them and ``x.amax(dim=-1)`` splits it evenly; both are subgradients, and the
+    mean over the tied entries is the same for every such choice.
+    """
+    grad = grad.clone()
+    x = x.detach()
+    tied = x == x.amax(dim=-1, keepdim=True)
+    for row in (tied.sum(dim=-1) > 1).nonzero().tolist():
+        row = tuple(row)
+        grad[row][tied[row]] = grad[row][tied[row]].mean()
+    return grad
 
 
 # =========================================================================== comparing values
@@ -565,6 +682,7 @@ _HEADLINES = {
     "shape": "Wrong shape.",
     "dtype": "Wrong dtype.",
     "value": "Wrong values.",
+    "gradient": "Wrong gradients.",
     "action": "Returned something that is not an action.",
     "rng": "Does not use the random generator it is given.",
     "frequency": "Wrong action frequencies.",
@@ -697,11 +815,77 @@ def check(
     for diag in ex.diagnostics:
         if _matches_variant(ex, prepared.variant(diag), runs, cases):
             return _result(ex, fn, False, diag.message, "failed", diagnostic=diag.name, **common)
+    if ex.gradients:
+        no_graph = _no_graph_message(ex, cases, runs, expected, failing)
+        if no_graph:
+            return _result(ex, fn, False, no_graph, "failed", **common)
     if ex.explain is not None:
         extra = ex.explain(runs, expected, cases)
         if extra:
             return _result(ex, fn, False, extra, "failed", **common)
+    if ex.gradients and all(m.kind == "gradient" for i in failing for m in found[i]):
+        wrong_gradient = _gradient_message(ex, cases, runs, expected)
+        if wrong_gradient:
+            return _result(ex, fn, False, wrong_gradient, "failed", **common)
     return _result(ex, fn, False, _generic_message(ex, cases, found, failing), "failed", **common)
+
+
+def _graph_cut_by(value: Any) -> str:
+    """What a value that autograd cannot differentiate is, in words."""
+    if hasattr(value, "requires_grad"):
+        return "a tensor that does not require grad (cut off by .detach(), .item(), NumPy or torch.no_grad())"
+    if isinstance(value, np.ndarray):
+        return f"a NumPy {describe(value)}"
+    if isinstance(value, (int, float, np.number)):
+        return f"a plain number ({type(value).__name__})"
+    return describe(value)
+
+
+def _no_graph_message(ex: Exercise, cases: list[Case], runs: list[Run], expected: list[Run], failing: list[int]) -> str:
+    """A failure on a case where the student's value carries no gradient at all (and the reference's does)."""
+    first = next((i for i in failing if not runs[i].graph and expected[i].graph), None)
+    if first is None:
+        return ""
+    reached = [n for n in ex.gradients if np.any((expected[first].gradients or {}).get(n))] or list(ex.gradients)
+    names = " and ".join(", ".join(f"`{n}`" for n in reached).rsplit(", ", 1))
+    return (
+        f"Returned a loss without a gradient. On {_case_text(cases[first], first, len(cases))} `{ex.name}` returned "
+        f"{_graph_cut_by(runs[first].value)}, so `loss.sum().backward()` cannot reach {names} and the optimiser "
+        "gets nothing to learn from: .item(), float(), .numpy(), NumPy functions, .detach() and torch.no_grad() "
+        f"all cut the graph. Compute {ex.returns} with torch operations on {names} and return the tensor."
+    )
+
+
+def _gradient_message(ex: Exercise, cases: list[Case], runs: list[Run], expected: list[Run]) -> str:
+    """Right values on every case, a wrong gradient on some: which input's gradient, and why."""
+    n = len(cases)
+    for name in ex.gradients:
+        for i, (got, want, case) in enumerate(zip(runs, expected, cases, strict=True)):
+            g, w = (got.gradients or {}).get(name), (want.gradients or {}).get(name)
+            if g is None or w is None or not compare_values(g, w, name, rtol=ex.rtol, atol=ex.atol):
+                continue
+            if not np.any(g):
+                why = (
+                    f"no gradient reaches `{name}`: something between it and the loss cuts the graph "
+                    "(`.detach()`, `.item()`, NumPy, `torch.no_grad()`)"
+                )
+            elif not np.any(w):
+                why = (
+                    f"`{name}` gets a gradient it must not get: detach it wherever it enters the loss "
+                    "(every use, a max or a mean over it too)"
+                )
+            else:
+                why = f"the gradient on `{name}` is not the reference's"
+            shown = (
+                f"is {np.round(g, 4).tolist()}, expected {np.round(w, 4).tolist()}"
+                if w.size <= 48
+                else compare_values(g, w, "it", rtol=ex.rtol, atol=ex.atol)[0].text.removeprefix("it ")
+            )
+            return (
+                f"Right values, wrong gradient. `{ex.name}` returns the right values on every case, but after "
+                f"`loss.sum().backward()` {why}. On {_case_text(case, i, n)} {ex.gradient_text(name)} {shown}."
+            )
+    return ""
 
 
 def _matches_variant(ex: Exercise, variant_runs: list[Any], runs: list[Any], cases: list[Case]) -> bool:
@@ -719,7 +903,7 @@ def _generic_message(ex: Exercise, cases: list[Case], found: list[list[Mismatch]
     mismatches = sorted(mismatches, key=lambda m: order.index(m.kind) if m.kind in order else len(order))
     kind = mismatches[0].kind
     headline = _HEADLINES.get(kind, "Wrong result.")
-    if kind in ("value", "frequency"):
+    if kind in ("value", "frequency", "gradient"):
         headline = f"{headline[:-1]} on {len(failing)} of {len(cases)} cases."
     lines = [
         f"{headline} First on {_case_text(cases[first], first, len(cases))}: "

@@ -53,6 +53,14 @@ Guidelines
       says what the student's code does, then what it should do.
     * Arguments the function updates in place go in ``in_place``; every other array
       argument is checked to be unchanged.
+    * A torch loss names in ``gradients`` the tensor inputs (``requires_grad=True`` in
+      every case) whose gradient ∂(Σ loss)/∂input must be the reference's, including
+      those that must get none (``gradients=("logits", "advantage")`` where the
+      reference detaches the advantage), and in ``tie_invariant`` those it takes a max
+      over. The check then compares gradients like values, a variant may differ from the
+      reference in its gradients alone (a missing ``.detach()``), and the messages say
+      which gradient is wrong and why; see ``oc_termination_loss`` in
+      :mod:`~hrl_teach.homework.exercises.deep_option_critic`.
     * A statistical exercise (sampling) gives ``observe`` (run many times, count),
       ``oracle`` (exact probabilities) and ``compare`` (a tolerance test); see
       ``epsilon_greedy`` in :mod:`~hrl_teach.homework.exercises.tabular`.

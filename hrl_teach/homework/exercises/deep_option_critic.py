@@ -25,34 +25,26 @@ terminal state is a mistake one can make); ``oc_policy_loss`` is the loss part o
 Gradients are checked too
 -------------------------
 A loss is only right if autograd gets the right gradient from it. The two loss exercises
-therefore run the student's function on inputs that require grad (β and Q straight out of
-the network, the advantage ``g − Q(s, ω)`` with Q's graph attached), call
-``loss.sum().backward()``, and compare the gradients with the reference's as well as the
-values. That is how the check tells "forgot to detach Q in the advantage" (the critic head
-would be trained by the termination loss: a gradient on ``q_tm1``) or "detached β" (no
-gradient at all) from a correct loss: the values are the same in all three.
+therefore give the inputs that come out of the network with ``requires_grad=True`` (β and Q,
+the logits, the advantage ``g − Q(s, ω)`` with Q's graph attached) and name them in the
+exercise's ``gradients``: the check (:func:`hrl_teach.homework.core.run_with_gradients`)
+compares ∂(Σ loss)/∂input with the reference's as well as the values. That is how it tells
+"forgot to detach Q in the advantage" (the critic head would be trained by the termination
+loss: a gradient on ``q_tm1``) or "detached β" (no gradient at all) from a correct loss: the
+values are the same in all three. The termination loss takes a max over ``q_tm1``, so its
+gradient there is compared averaged over tied maxima (``tie_invariant``): ``q.max(-1)`` and
+``q.amax(-1)`` split a tie differently and are both right.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import torch
 
 from hrl_teach.deep import oc_losses as L
-from hrl_teach.homework.core import (
-    Case,
-    Diagnostic,
-    Exercise,
-    Run,
-    compare_values,
-    make_checker,
-    register,
-    run_function,
-    student_trace,
-)
+from hrl_teach.homework.core import Case, Diagnostic, Exercise, make_checker, register
 
 __all__ = [
     "OC_CRITIC_TARGET",
@@ -141,91 +133,6 @@ def _not_greedy(rng: np.random.Generator, q: np.ndarray) -> np.ndarray:
 
 def _pick(q: torch.Tensor, option: torch.Tensor) -> torch.Tensor:
     return q.gather(-1, option.unsqueeze(-1)).squeeze(-1)
-
-
-def _tie_invariant(grad: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
-    """``grad`` with its entries at tied maxima of each row of ``q`` replaced by their mean.
-
-    Where several options tie for ``max_ω Q(s, ω)``, ``q.max(dim=-1)`` sends the gradient of the
-    max to one of them and ``q.amax(dim=-1)`` splits it evenly; both are subgradients, and the
-    mean over the tied entries is the same for every such choice.
-    """
-    grad = grad.clone()
-    tied = q.detach() == q.detach().amax(dim=-1, keepdim=True)
-    for row in torch.nonzero(tied.sum(dim=-1) > 1).flatten().tolist():
-        grad[row, tied[row]] = grad[row, tied[row]].mean()
-    return grad
-
-
-def _observe_with_gradients(
-    loss_key: str, names: tuple[str, ...], max_over: tuple[str, ...] = ()
-) -> Callable[..., Run]:
-    """Run a loss on copies of the case, then ``loss.sum().backward()``; the record holds the loss and the gradients.
-
-    An input that gets no gradient (``.grad`` is None) counts as a zero gradient. ``max_over``
-    names inputs whose gradient is recorded by :func:`_tie_invariant` (the loss takes a max over them).
-    """
-
-    def observe(fn: Callable[..., Any], case: Case, limit: float | None) -> Run:
-        run = run_function(fn, case, limit)
-        if run.error is not None:
-            return run
-        loss = run.value
-        if isinstance(loss, torch.Tensor) and loss.requires_grad:
-            try:
-                loss.sum().backward()
-            except Exception as exc:  # a graph the student's code broke
-                return Run(args=run.args, error=exc, trace=student_trace(exc), seconds=run.seconds)
-        record: dict[str, Any] = {loss_key: loss.detach() if isinstance(loss, torch.Tensor) else loss}
-        for name in names:
-            arg = run.args[name]
-            grad = torch.zeros_like(arg) if arg.grad is None else arg.grad.clone()
-            if name in max_over:
-                grad = _tie_invariant(grad, arg)
-            record[_grad_key(loss_key, name)] = grad
-        return Run(value=record, args=run.args, seconds=run.seconds)
-
-    return observe
-
-
-def _grad_key(loss_key: str, name: str) -> str:
-    return f"∂Σ{loss_key}/∂{name}"
-
-
-def _explain_gradients(loss_key: str, names: tuple[str, ...], returns: str) -> Callable[..., str | None]:
-    """A message for a loss with the right values and a wrong gradient (none of the known mistakes)."""
-
-    def explain(runs: list[Run], expected: list[Run], cases: list[Case]) -> str | None:
-        def differs(key: str, got: Run, want: Run) -> bool:
-            return bool(compare_values(got.value[key], want.value[key], key, rtol=_RTOL, atol=_ATOL))
-
-        if any(differs(loss_key, g, w) for g, w in zip(runs, expected, strict=True)):
-            return None
-        for name in names:
-            key = _grad_key(loss_key, name)
-            for i, (got, want, case) in enumerate(zip(runs, expected, cases, strict=True)):
-                if differs(key, got, want):
-                    g, w = got.value[key].numpy(), want.value[key].numpy()
-                    if not np.any(g):
-                        why = (
-                            f"no gradient reaches `{name}`: something between it and the loss cuts the graph "
-                            "(`.detach()`, `.item()`, NumPy, `torch.no_grad()`)"
-                        )
-                    elif not np.any(w):
-                        why = (
-                            f"`{name}` gets a gradient it must not get: detach it wherever it enters the loss "
-                            "(every use, the max too)"
-                        )
-                    else:
-                        why = f"the gradient on `{name}` is not the reference's"
-                    return (
-                        f"Right values, wrong gradient. {returns} has the right values on every case, but after "
-                        f"`loss.sum().backward()` {why}. On case {i + 1} of {len(cases)} ({case.label}) "
-                        f"∂(Σ {loss_key})/∂{name} is {np.round(g, 4).tolist()}, expected {np.round(w, 4).tolist()}."
-                    )
-        return None
-
-    return explain
 
 
 # =========================================================================== critic target
@@ -344,8 +251,6 @@ _TARGET_MISTAKES = [
 
 # =========================================================================== termination loss
 _TERM_KEYS = ("beta_tm1", "q_tm1", "option_tm1", "xi", "not_terminal")
-_TERM_LOSS = "ℓ_β"
-_TERM_GRADS = ("beta_tm1", "q_tm1")
 
 
 def _termination_cases(rng: np.random.Generator) -> list[Case]:
@@ -467,8 +372,6 @@ _TERMINATION_MISTAKES = [
 
 # =========================================================================== intra-option policy loss (optional)
 _POLICY_KEYS = ("logits_tm1", "a_tm1", "advantage", "entropy_reg", "temperature")
-_POLICY_LOSS = "ℓ_π"
-_POLICY_GRADS = ("logits_tm1", "advantage")
 
 
 def _policy_cases(rng: np.random.Generator) -> list[Case]:
@@ -594,7 +497,7 @@ OC_TERMINATION_LOSS = register(
         reference=oc_termination_loss,
         make_cases=_termination_cases,
         diagnostics=_TERMINATION_MISTAKES,
-        returns="ℓ_β and its gradients",
+        returns="ℓ_β",
         rtol=_RTOL,
         atol=_ATOL,
         tag_hints={
@@ -603,8 +506,8 @@ OC_TERMINATION_LOSS = register(
             "ξ = 0": "With ξ = 0 the loss is β·A.",
             "ties": "With ties the running option may be one of the maxima: then A = 0.",
         },
-        explain=_explain_gradients(_TERM_LOSS, _TERM_GRADS, "Your ℓ_β"),
-        observe=_observe_with_gradients(_TERM_LOSS, _TERM_GRADS, max_over=("q_tm1",)),
+        gradients=("beta_tm1", "q_tm1"),
+        tie_invariant=("q_tm1",),
         notebook=_NOTEBOOK,
     )
 )
@@ -617,7 +520,7 @@ OC_POLICY_LOSS = register(
         reference=oc_policy_loss,
         make_cases=_policy_cases,
         diagnostics=_POLICY_MISTAKES,
-        returns="ℓ_π and its gradients",
+        returns="ℓ_π",
         rtol=_RTOL,
         atol=_ATOL,
         tag_hints={
@@ -625,8 +528,7 @@ OC_POLICY_LOSS = register(
             "η = 0": "With η = 0 the loss is −log π(a|s, ω)·A.",
             "zero advantage": "With A = 0 the loss is −η H.",
         },
-        explain=_explain_gradients(_POLICY_LOSS, _POLICY_GRADS, "Your ℓ_π"),
-        observe=_observe_with_gradients(_POLICY_LOSS, _POLICY_GRADS),
+        gradients=("logits_tm1", "advantage"),
         notebook=_NOTEBOOK,
     )
 )

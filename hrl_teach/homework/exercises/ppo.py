@@ -19,9 +19,10 @@ compared as NumPy arrays (:func:`hrl_teach.homework.core.compare_values` convert
 result passes the value checks too.
 
 The loss is checked for its gradient as well: ``logp`` comes with ``requires_grad=True`` and the
-check (its ``observe``) asks autograd for ``∂loss/∂logp``. A loss that cannot give it (computed in
-NumPy, through ``.item()`` or ``.detach()``) would leave the actor untrained, so the check turns its
-value into NaN, which the diagnostic ``no_gradient`` recognises on every case.
+exercise names it in ``gradients``, so the check compares ``∂(Σ loss)/∂logp`` with the reference's
+(:func:`hrl_teach.homework.core.run_with_gradients`). A loss that cannot give it (computed in
+NumPy, through ``.item()`` or ``.detach()``) would leave the actor untrained: with the right values
+the diagnostic ``no_gradient`` names it, otherwise the check's own no-gradient message does.
 
 The GAE cases are short hand-sized rollouts (5–8 steps, rewards and values rounded to two
 decimals) with the three ways a step can end the data for a return: termination mid-rollout and
@@ -42,16 +43,7 @@ import numpy as np
 import torch
 
 from hrl_teach.deep import ppo_losses as _losses
-from hrl_teach.homework.core import (
-    Case,
-    Diagnostic,
-    Exercise,
-    Run,
-    _to_numpy,
-    make_checker,
-    register,
-    run_function,
-)
+from hrl_teach.homework.core import Case, Diagnostic, Exercise, make_checker, register
 
 __all__ = [
     "CLIPPED_POLICY_LOSS",
@@ -244,42 +236,11 @@ _GAE_MISTAKES = [
 
 # =========================================================================== clipped surrogate
 _LOSS_KEYS = ("logp", "logp_old", "advantages", "clip_range")
-_NO_GRADIENT = "(no gradient reaches logp)"
 _NO_GRADIENT_MESSAGE = (
     "Returned a loss without a gradient. The optimiser needs ∂loss/∂logp, and .item(), float(), .numpy() or "
-    ".detach() cut the graph, so the check cannot compare its values either. Compute with torch operations on "
-    "logp (torch.exp, torch.clamp, torch.minimum, .mean(-1)) and return the tensor."
+    ".detach() cut the graph: your values are right, but the actor would never learn from them. Compute with "
+    "torch operations on logp (torch.exp, torch.clamp, torch.minimum, .mean(-1)) and return the tensor."
 )
-
-
-def _observe_loss(fn: Callable[..., Any], case: Case, limit: float | None) -> Run:
-    """Run ``fn`` on copies; a loss with no gradient reaching ``logp`` becomes NaN (``no_gradient`` then says why)."""
-    run = run_function(fn, case, limit)
-    if run.error is not None:
-        return run
-    value, logp = run.value, run.args["logp"]
-    if isinstance(value, torch.Tensor) and value.requires_grad:
-        try:
-            (grad,) = torch.autograd.grad(value.sum(), logp, allow_unused=True)
-        except RuntimeError:
-            grad = None
-        if grad is not None:
-            run.value = value.detach()
-            return run
-    try:
-        shape = np.asarray(_to_numpy(value), dtype=float).shape
-    except (TypeError, ValueError):
-        return run  # None, or not numbers: the usual messages say so
-    run.value = np.full(shape, np.nan)
-    run.trace = _NO_GRADIENT
-    return run
-
-
-def _explain_loss(runs: list[Any], expected: list[Any], cases: list[Case]) -> str | None:
-    """A loss without a gradient whose values are wrong as well: say the first thing first."""
-    if any(getattr(run, "trace", "") == _NO_GRADIENT for run in runs):
-        return _NO_GRADIENT_MESSAGE
-    return None
 
 
 def _loss_cases(rng: np.random.Generator) -> list[Case]:
@@ -579,8 +540,7 @@ CLIPPED_POLICY_LOSS = register(
         make_cases=_loss_cases,
         diagnostics=_LOSS_MISTAKES,
         returns="the loss",
-        observe=_observe_loss,
-        explain=_explain_loss,
+        gradients=("logp",),
         tag_hints={
             "Â > 0": "For Â > 0 the min caps the objective at (1 + ε)Â once ρ > 1 + ε.",
             "Â < 0": "For Â < 0 the min caps the objective at (1 − ε)Â once ρ < 1 − ε.",
