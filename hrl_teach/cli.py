@@ -186,6 +186,17 @@ def _cmd_figures(args: argparse.Namespace) -> int:
 _AGENTS = ("option-critic", "ppo")
 
 
+def _positive_int(text: str) -> int:
+    """An argparse type: a whole number ≥ 1 (``50_000`` and ``50,000`` accepted)."""
+    try:
+        value = int(text.replace(",", "").replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
 def _train_configs(args: argparse.Namespace) -> list:
     """One config per seed (× per ξ for Option-Critic), from the command line's settings."""
     from hrl_teach.deep import MODEL_SIZES, PPOConfig, preset
@@ -322,12 +333,14 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--xi", type=float, nargs="+", help="Option-Critic termination regulariser(s) ξ")
     train.add_argument("--termination", choices=("learned", "every_step", "handset"), help="Option-Critic mode")
     train.add_argument("--size", default="V4", choices=("V1", "V2", "V3", "V4"), help="PPO network (default V4)")
-    train.add_argument("--step-cap", type=int, help="stop each agent after this many steps (default 500,000)")
-    train.add_argument("--max-steps", type=int, help="stop this call after this many steps (resume later)")
-    train.add_argument("--checkpoint-every", type=int, default=50_000, help="steps between checkpoints")
+    train.add_argument("--step-cap", type=_positive_int, help="stop each agent after this many steps (default 500,000)")
+    train.add_argument("--max-steps", type=_positive_int, help="stop this call after this many steps (resume later)")
+    train.add_argument("--checkpoint-every", type=_positive_int, default=50_000, help="steps between checkpoints")
     train.add_argument("--out", help="run folder (default results/<agent>-<maze>)")
     train.add_argument("--fresh", action="store_true", help="start over: delete the folder's run files first")
-    train.add_argument("--threads", type=int, default=1, help="torch threads (default 1, fastest for these nets)")
+    train.add_argument(
+        "--threads", type=_positive_int, default=1, help="torch threads (default 1: fastest for these nets)"
+    )
     train.set_defaults(func=_cmd_train)
     homework = sub.add_parser("homework", help="check or grade exercises (python -m hrl_teach.homework)")
     homework.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of python -m hrl_teach.homework")

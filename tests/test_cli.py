@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from hrl_teach.cli import main
 from hrl_teach.envs.mazes import MAZE_NAMES, get_maze, save_maze
 
@@ -85,3 +87,31 @@ def test_train_runs_resumes_and_refuses_bad_settings(tmp_path, capsys):
     fresh = capsys.readouterr().out
     assert "Training 1 option-critic agent(s)" in fresh and "resumed" not in fresh
     assert (out / "notes.txt").read_text() == "mine"  # --fresh deletes the run's files only
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["option-critic", "--maze", "fourrooms"], "unknown maze 'fourrooms'; choose one of"),
+        (["ppo", "--maze", "fourrooms"], "unknown maze 'fourrooms'; choose one of"),
+        (["option-critic", "--seeds", "-1"], "seed must be an integer ≥ 0, got -1"),
+        (["ppo", "--seeds", "0", "-3"], "seed must be an integer ≥ 0, got -3"),
+        (["option-critic", "--xi", "-0.5"], "termination_reg ξ must be a number ≥ 0"),
+    ],
+)
+def test_train_bad_settings_are_one_line_errors_and_write_nothing(tmp_path, capsys, args, says):
+    out = tmp_path / "run"
+    assert main(["train", *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and says in err and "Traceback" not in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("flag", ["--step-cap", "--max-steps", "--checkpoint-every", "--threads"])
+@pytest.mark.parametrize("value", ["0", "-5", "ten"])
+def test_train_step_counts_and_threads_must_be_positive_whole_numbers(capsys, flag, value):
+    with pytest.raises(SystemExit) as exit_:
+        main(["train", "option-critic", flag, value])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument {flag}:" in err and ("at least 1" in err or "whole number" in err)

@@ -145,6 +145,7 @@ from hrl_teach.deep import oc_losses as L
 from hrl_teach.deep.networks import N_ACTIONS, SparseRows, StackedParams, StackedRMSprop, init_stacked_params
 from hrl_teach.deep.replay import PoseObserver, PoseReplay, UniformStream
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
+from hrl_teach.envs.mazes import get_maze
 from hrl_teach.experiments.metrics import OptionCriticStopping, option_durations
 
 __all__ = [
@@ -265,6 +266,10 @@ class OptionCriticConfig:
         for name, (value, allowed) in checks.items():
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+        if isinstance(self.maze, str):
+            get_maze(self.maze)  # an unknown name raises MazeError (a ValueError) listing the mazes
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"seed must be an integer ≥ 0, got {self.seed!r}")
         if not (isinstance(self.termination_reg, (int, float)) and self.termination_reg >= 0):
             raise ValueError(f"termination_reg ξ must be a number ≥ 0, got {self.termination_reg!r}")
         for name in ("n_options", "batch_size", "replay_capacity", "update_frequency", "freeze_interval"):

@@ -124,6 +124,7 @@ from hrl_teach.deep.ppo_losses import (
 )
 from hrl_teach.deep.ppo_networks import MODEL_SIZES, StackedActorCritic, clip_grad_norm_per_agent_
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
+from hrl_teach.envs.mazes import get_maze
 from hrl_teach.experiments.metrics import PPOStopping
 
 __all__ = [
@@ -243,6 +244,10 @@ class PPOConfig:
                 raise ValueError(f"PPOConfig.{name} must be a positive integer, got {value!r}")
         if isinstance(self.step_cap, bool) or not isinstance(self.step_cap, (int, np.integer)) or self.step_cap < 1:
             raise ValueError(f"PPOConfig.step_cap must be a positive integer, got {self.step_cap!r}")
+        if isinstance(self.maze, str):
+            get_maze(self.maze)  # an unknown name raises MazeError (a ValueError) listing the mazes
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"PPOConfig.seed must be an integer ≥ 0, got {self.seed!r}")
         if not self.hidden or min(self.hidden) < 1:
             raise ValueError(f"PPOConfig.hidden must be one or more positive widths, got {self.hidden!r}")
         for name in ("learning_rate", "adam_eps", "max_grad_norm"):
