@@ -6,7 +6,8 @@ fast the simulator runs. ``hrl-teach figures`` reproduces the classic tabular re
 whether ours agrees. ``hrl-teach mazes`` lists the mazes, ``hrl-teach check-maze FILE``
 validates a user maze, ``hrl-teach render`` draws one maze, ``hrl-teach homework ...`` is
 ``python -m hrl_teach.homework ...`` (check or grade exercises), ``hrl-teach train
-option-critic|ppo`` trains deep agents batched over seeds into a resumable run folder.
+option-critic|ppo`` trains deep agents batched over seeds into a resumable run folder,
+``hrl-teach experiment 1|2|3|4|all`` reproduces the paper's experiments with their statistics.
 """
 
 from __future__ import annotations
@@ -292,6 +293,66 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _verdict_mark(verdict: str) -> str:
+    """✓ agrees with the paper, ~ same direction but not the same significance, ? inconclusive, ✗ differs."""
+    if verdict in ("agrees", "significance agrees") or verdict.startswith("direction agrees (no paper p"):
+        return "✓"
+    if verdict.startswith(("inconclusive", "significant", "not significant")):
+        return "?"
+    return "~" if verdict == "direction agrees, significance differs" else "✗"
+
+
+def _readable_number(value: float) -> str:
+    return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.4g}"
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    import pandas as pd
+
+    from hrl_teach.experiments.base import Scale, default_scale, results_root
+    from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+
+    numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
+    try:
+        scale = Scale.fast() if args.fast else default_scale()
+        overrides = {}
+        if args.seeds is not None:
+            overrides["seeds"] = tuple(args.seeds)
+        if args.step_cap is not None:
+            overrides["step_cap"] = args.step_cap
+        if overrides:
+            scale = replace(scale, name=f"{scale.name}-custom", **overrides)
+    except (TypeError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    import torch
+
+    torch.set_num_threads(args.threads)
+    root = Path(args.out) if args.out else results_root()
+    with pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", _readable_number):
+        for number in numbers:
+            module = get_experiment(number)
+            print(
+                f"\nExperiment {number}: {EXPERIMENTS[number][1]} ({scale.name}: {len(scale.seeds)} seeds, "
+                f"cap {scale.step_cap:,} steps) → {root / f'{module.NAME}-{scale.name}'}",
+                flush=True,
+            )
+            try:
+                result = module.run(scale, root / f"{module.NAME}-{scale.name}", progress=not args.quiet)
+            except FileExistsError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                return 2
+            print(result.paper_table.to_string(index=False))
+            for row in result.claims.itertuples(index=False):
+                print(
+                    f"  {_verdict_mark(row.verdict)} {row.claim} — {row.metric}: ours {row.ours}, "
+                    f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.verdict}"
+                )
+    return 0
+
+
 def _cmd_homework(args: argparse.Namespace) -> int:
     from hrl_teach.homework.__main__ import main as homework_main
 
@@ -342,6 +403,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--threads", type=_positive_int, default=1, help="torch threads (default 1: fastest for these nets)"
     )
     train.set_defaults(func=_cmd_train)
+    experiment = sub.add_parser(
+        "experiment",
+        help="reproduce the paper's experiments 1–4 with their statistics (resumable)",
+        description="Train every condition of an experiment of Johnson & Weitzenfeld (5 seeds, 500,000-step cap; "
+        "--fast: minutes), then print the paper's table beside ours and each claim's test. Results go to "
+        "OUT/<experiment>-<scale>/; run the same command again to resume an interrupted run.",
+    )
+    experiment.add_argument("which", choices=["1", "2", "3", "4", "all"], help="experiment number, or all")
+    experiment.add_argument("--fast", action="store_true", help="the fast scale (also HRL_TEACH_FAST=1)")
+    experiment.add_argument("--seeds", type=int, nargs="+", help="override the scale's seeds")
+    experiment.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
+    experiment.add_argument("--out", help="results root (default: the checkout's results/)")
+    experiment.add_argument("--quiet", action="store_true", help="no progress bars")
+    experiment.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
+    experiment.set_defaults(func=_cmd_experiment)
     homework = sub.add_parser("homework", help="check or grade exercises (python -m hrl_teach.homework)")
     homework.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of python -m hrl_teach.homework")
     homework.set_defaults(func=_cmd_homework)

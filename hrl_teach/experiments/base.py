@@ -1,0 +1,295 @@
+"""What the four experiments of Johnson & Weitzenfeld share: conditions, sizes, a resumable sweep.
+
+An experiment is a handful of **conditions** (PPO vs Option-Critic on one maze; learned
+terminations vs critic-created sub-goals; one value of ξ, ...), each trained for several
+seeds. A :class:`Condition` is one batch of agents that can train in lockstep (same agent
+kind and same batch-wide settings); its results land in their own run folder::
+
+    out_dir/
+      <condition>/      one train_resumable folder per condition (job.json, checkpoint.pt,
+                        episodes.csv, agents.csv, maps.npz, ...)
+      agents.csv        every agent of every condition, with the condition's labels
+      claims.csv        the statistical tests, ours beside the paper's
+
+:func:`run_conditions` trains the conditions one after the other. Interrupted (Ctrl-C, a
+closed laptop), the same call starts again where it stopped: finished conditions are read
+back from their folders, the unfinished one resumes from its checkpoint.
+
+Sizes come from :class:`Scale`: ``Scale.paper()`` (5 seeds, the paper's 500,000-step cap)
+or ``Scale.fast()`` (a few seeds, a small cap: minutes on a laptop, statistics mostly
+"inconclusive" and said so); :func:`default_scale` picks by ``HRL_TEACH_FAST``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from hrl_teach.budget import fast_mode
+from hrl_teach.experiments.runner import train_resumable
+
+__all__ = [
+    "Condition",
+    "ExperimentResult",
+    "Scale",
+    "default_results_dir",
+    "default_scale",
+    "results_root",
+    "run_conditions",
+    "run_experiment",
+]
+
+
+@dataclass(frozen=True)
+class Scale:
+    """How big an experiment is run: seeds per condition, each agent's step cap, and extras."""
+
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    """One agent per seed in every condition (the paper: 5)."""
+    step_cap: int = 500_000
+    """Each agent stops here if the authors' rule has not stopped it before (the paper: 500,000)."""
+    mazes: tuple[str, ...] = ("one_room_small_obstacles", "one_room_large_obstacle", "four_rooms")
+    """Mazes of experiment 1 (the others run on four rooms, as in the paper)."""
+    xis: tuple[float, ...] = tuple(round(0.01 * i, 2) for i in range(11))
+    """Termination regularisers of experiment 4 (the paper: 0.00, 0.01, …, 0.10)."""
+    model_sizes: bool = True
+    """Experiment 1 also trains PPO's four network sizes on four rooms (the paper's model-size table)."""
+    name: str = "paper"
+
+    def __post_init__(self) -> None:
+        seeds = tuple(self.seeds)
+        if not seeds or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds):
+            raise ValueError(f"seeds must be one or more integers ≥ 0, got {self.seeds!r}")
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"seeds must differ (one agent per seed), got {seeds!r}")
+        if isinstance(self.step_cap, bool) or not isinstance(self.step_cap, int) or self.step_cap < 1:
+            raise ValueError(f"step_cap must be a positive integer, got {self.step_cap!r}")
+        if not self.xis or any(not (isinstance(x, (int, float)) and x >= 0) for x in self.xis):
+            raise ValueError(f"xis must be one or more numbers ≥ 0, got {self.xis!r}")
+        object.__setattr__(self, "seeds", seeds)
+        object.__setattr__(self, "mazes", tuple(self.mazes))
+        object.__setattr__(self, "xis", tuple(float(x) for x in self.xis))
+
+    @classmethod
+    def paper(cls) -> Scale:
+        """The paper's sizes: 5 seeds, 500,000 steps, every maze, all eleven ξ, the model-size table."""
+        return cls()
+
+    @classmethod
+    def fast(cls) -> Scale:
+        """Minutes on two cores: 3 seeds (2 for the costly PPO and ξ sweeps, see each experiment), small caps."""
+        return cls(
+            seeds=(0, 1, 2),
+            step_cap=40_000,
+            mazes=("one_room_small_obstacles",),
+            xis=(0.0, 0.05, 0.1),
+            model_sizes=False,
+            name="fast",
+        )
+
+
+def default_scale() -> Scale:
+    """``Scale.fast()`` when ``HRL_TEACH_FAST=1`` (CI, class), else ``Scale.paper()``."""
+    return Scale.fast() if fast_mode() else Scale.paper()
+
+
+_CHECKOUT = Path(__file__).resolve().parents[2]
+
+
+def results_root() -> Path:
+    """``results/`` of the source checkout when run from one (notebooks in any folder share it), else ``./results``."""
+    return _CHECKOUT / "results" if (_CHECKOUT / "pyproject.toml").exists() else Path.cwd() / "results"
+
+
+def default_results_dir(experiment: str, scale: Scale) -> Path:
+    """``<results_root()>/<experiment>-<scale name>``."""
+    return results_root() / f"{experiment}-{scale.name}"
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One batch of agents trained in lockstep, and the labels its rows carry in the tables."""
+
+    name: str
+    """Folder name and row label, e.g. ``ppo-four_rooms`` or ``xi-0.05``."""
+    configs: tuple[Any, ...]
+    """All :class:`~hrl_teach.deep.OptionCriticConfig` or all :class:`~hrl_teach.deep.PPOConfig`."""
+    labels: dict[str, Any] = field(default_factory=dict)
+    """Columns added to every row of this condition (``agent="PPO"``, ``maze=...``, ``xi=...``)."""
+
+    def __post_init__(self) -> None:
+        if not self.name or "/" in self.name or self.name.startswith("."):
+            raise ValueError(f"a condition's name is a folder name; got {self.name!r}")
+        if not self.configs:
+            raise ValueError(f"condition {self.name!r} has no agents")
+        object.__setattr__(self, "configs", tuple(self.configs))
+
+
+@dataclass
+class ExperimentResult:
+    """What an experiment leaves behind, as data (a chapter draws its figures from these)."""
+
+    name: str
+    scale: Scale
+    out_dir: Path
+    agents: pd.DataFrame
+    """One row per agent: the condition's labels, seed, converged, convergence_steps, best_length, ..."""
+    episodes: pd.DataFrame
+    """One row per training episode per agent, with the condition's labels."""
+    claims: pd.DataFrame
+    """The statistical tests: one row per claim, ours beside the paper's (:func:`hrl_teach.stats.claims_table`)."""
+    paper_table: pd.DataFrame
+    """The paper's table for this experiment beside ours (means over seeds)."""
+
+    def __repr__(self) -> str:
+        return (
+            f"ExperimentResult({self.name!r}, scale={self.scale.name!r}, {len(self.agents)} agents, "
+            f"{len(self.claims)} claims, out_dir={str(self.out_dir)!r})"
+        )
+
+
+def _labelled(frame: pd.DataFrame, condition: Condition) -> pd.DataFrame:
+    labels = {"condition": condition.name, **condition.labels}
+    frame = frame.copy()
+    for i, (key, value) in enumerate(labels.items()):
+        if key in frame.columns:
+            frame = frame.drop(columns=key)
+        frame.insert(i, key, value)
+    return frame
+
+
+def run_conditions(
+    conditions: Sequence[Condition],
+    out_dir: str | Path,
+    *,
+    progress: bool = True,
+    checkpoint_every: int = 50_000,
+    on_condition: Callable[[Condition, Any], None] | None = None,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Train every condition into ``out_dir/<name>`` (resuming any that were interrupted).
+
+    Returns ``(agents, episodes)``: every condition's rows, each labelled with its condition.
+    ``on_condition(condition, run)`` is called after each (for a progress line).
+    """
+    names = [c.name for c in conditions]
+    if len(set(names)) != len(names):
+        raise ValueError(f"condition names must differ, got {names}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    agents, episodes = [], []
+    for condition in conditions:
+        run = train_resumable(
+            list(condition.configs), out_dir / condition.name, checkpoint_every=checkpoint_every, progress=progress
+        )
+        agents.append(_labelled(run.agents, condition))
+        episodes.append(_labelled(run.episodes, condition))
+        if on_condition is not None:
+            on_condition(condition, run)
+    return pd.concat(agents, ignore_index=True), pd.concat(episodes, ignore_index=True)
+
+
+def finite_or_nan(x: float) -> float:
+    """``x`` if finite, else NaN (an agent that never found a path has best length ∞)."""
+    return float(x) if math.isfinite(float(x)) else math.nan
+
+
+def write_tables(result: ExperimentResult) -> None:
+    """``agents.csv``, ``claims.csv``, ``paper_table.csv`` and ``scale.json`` into the experiment's folder."""
+    result.agents.to_csv(result.out_dir / "agents.csv", index=False)
+    result.claims.to_csv(result.out_dir / "claims.csv", index=False)
+    result.paper_table.to_csv(result.out_dir / "paper_table.csv", index=False)
+    scale = {k: list(v) if isinstance(v, tuple) else v for k, v in result.scale.__dict__.items()}
+    (result.out_dir / "scale.json").write_text(json.dumps(scale, indent=1), encoding="utf-8")
+
+
+# --- two Option-Critic variants on one maze (experiments 2 and 3) ---------------------------------
+
+
+def variant_conditions(scale: Scale, maze: str, variants: dict[str, dict[str, Any]]) -> list[Condition]:
+    """One Option-Critic condition per variant (preset ``paper`` with the variant's overrides), labelled ``variant``."""
+    from hrl_teach.deep import preset
+
+    return [
+        Condition(
+            f"{variant}-{maze}",
+            [preset("paper", maze=maze, seed=s, step_cap=scale.step_cap, **overrides) for s in scale.seeds],
+            {"variant": variant, "maze": maze},
+        )
+        for variant, overrides in variants.items()
+    ]
+
+
+def variant_claims(
+    agents: pd.DataFrame,
+    paper: pd.DataFrame,
+    paper_p: dict[str, float],
+    claim_texts: dict[str, str],
+    labels: tuple[str, str],
+) -> pd.DataFrame:
+    """t-tests of the first variant against the second on convergence time and shortest path.
+
+    ``paper`` is indexed by variant with columns ``convergence`` and ``path``; ``paper_p`` and
+    ``claim_texts`` are keyed by ``convergence`` and ``path``.
+    """
+    from hrl_teach.stats import claims_table, t_test
+
+    first, second = paper.index[:2]
+    a, b = agents[agents.variant == first], agents[agents.variant == second]
+    rows = [
+        t_test(
+            a[column],
+            b[column],
+            claim=claim_texts[key],
+            metric=metric,
+            labels=labels,
+            paper_means=(paper.loc[first, key], paper.loc[second, key]),
+            paper_p=paper_p[key],
+        )
+        for column, key, metric in (
+            ("convergence_steps", "convergence", "convergence time (steps)"),
+            ("best_length", "path", "shortest path (steps)"),
+        )
+    ]
+    return claims_table(rows)
+
+
+def variant_table(agents: pd.DataFrame, paper: pd.DataFrame) -> pd.DataFrame:
+    """Per variant: seeds, converged, mean convergence time, shortest path and option length, beside the paper's."""
+    return pd.DataFrame(
+        [
+            {
+                "variant": variant,
+                "seeds": len(mine),
+                "converged": int(mine["converged"].sum()),
+                "convergence (ours)": float(mine["convergence_steps"].mean()),
+                "convergence (paper)": paper.loc[variant, "convergence"],
+                "shortest path (ours)": float(mine["best_length"].mean()),
+                "shortest path (paper)": paper.loc[variant, "path"],
+                "option length (ours)": float(mine["mean_option_length"].mean()),
+            }
+            for variant, mine in agents.groupby("variant", sort=False)
+        ]
+    )
+
+
+def run_experiment(
+    name: str,
+    conditions: Sequence[Condition],
+    claims: Callable[[pd.DataFrame], pd.DataFrame],
+    paper_table: Callable[[pd.DataFrame], pd.DataFrame],
+    scale: Scale,
+    out_dir: str | Path | None,
+    progress: bool,
+) -> ExperimentResult:
+    """Train the conditions into the experiment's folder (resuming), test its claims, write its tables."""
+    out_dir = Path(out_dir) if out_dir is not None else default_results_dir(name, scale)
+    agents, episodes = run_conditions(conditions, out_dir, progress=progress)
+    result = ExperimentResult(name, scale, out_dir, agents, episodes, claims(agents), paper_table(agents))
+    write_tables(result)
+    return result

@@ -1,0 +1,130 @@
+"""Experiment 1: PPO against Option-Critic on the three mazes (the paper's Table of convergence and paths).
+
+Claim of the paper: on every maze Option-Critic converges at least as fast as PPO, and
+significantly faster on the two harder mazes (Student t-test, 5 seeds each: p = 0.45 on
+small obstacles, 0.048 on the large obstacle, 0.036 on four rooms), while PPO's shortest
+paths are a little shorter. The paper also trains four PPO network sizes on four rooms (its
+model-size table): the bigger the network, the sooner it converges.
+
+Both agents are the library's (:class:`~hrl_teach.deep.OptionCriticTrainer` at preset
+``paper``, :class:`~hrl_teach.deep.PPOTrainer` with the paper's network V4), trained with
+their own stopping rule (spec §8) up to the scale's step cap. Convergence time of an agent
+that never met its rule is its step cap, as in the paper's averages.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from hrl_teach.deep import MODEL_SIZES, PPOConfig, preset
+from hrl_teach.experiments.base import (
+    Condition,
+    ExperimentResult,
+    Scale,
+    default_scale,
+    run_experiment,
+)
+from hrl_teach.stats import claims_table, t_test
+
+__all__ = ["PAPER", "PAPER_MODEL_SIZES", "claims", "conditions", "paper_table", "run"]
+
+NAME = "exp1_ppo_vs_oc"
+
+#: The paper's experiment-1 numbers (spec §9): mean over 5 seeds; p of the convergence-time t-test.
+PAPER = pd.DataFrame(
+    [
+        ("one_room_small_obstacles", 49191.0, 44886.2, 0.45, 17.4, 19.2),
+        ("one_room_large_obstacle", 68684.4, 42027.8, 0.048, 24.2, 30.2),
+        ("four_rooms", 459396.8, 175055.6, 0.036, 29.4, 31.8),
+    ],
+    columns=["maze", "ppo_convergence", "oc_convergence", "p_convergence", "ppo_path", "oc_path"],
+)
+
+#: The paper's PPO model-size table (four rooms): parameters and mean convergence time.
+PAPER_MODEL_SIZES = pd.DataFrame(
+    [("V1", 330_761, 980848.0), ("V2", 792_585, 727093.0), ("V3", 462_345, 539333.0), ("V4", 1_317_897, 459396.8)],
+    columns=["size", "parameters", "convergence"],
+)
+
+
+def conditions(scale: Scale) -> list[Condition]:
+    """Per maze: Option-Critic and PPO (V4), one agent per seed; with ``scale.model_sizes`` PPO V1–V3 on four rooms."""
+    out = []
+    for maze in scale.mazes:
+        oc = [preset("paper", maze=maze, seed=s, step_cap=scale.step_cap) for s in scale.seeds]
+        ppo = [PPOConfig(maze=maze, seed=s, step_cap=scale.step_cap) for s in scale.seeds]
+        out.append(Condition(f"oc-{maze}", oc, {"agent": "OC", "maze": maze, "size": ""}))
+        out.append(Condition(f"ppo-{maze}", ppo, {"agent": "PPO", "maze": maze, "size": "V4"}))
+    if scale.model_sizes:
+        for size in ("V1", "V2", "V3"):
+            ppo = [
+                PPOConfig(maze="four_rooms", seed=s, step_cap=scale.step_cap, hidden=MODEL_SIZES[size])
+                for s in scale.seeds
+            ]
+            out.append(Condition(f"ppo_{size}-four_rooms", ppo, {"agent": "PPO", "maze": "four_rooms", "size": size}))
+    return out
+
+
+def claims(agents: pd.DataFrame) -> pd.DataFrame:
+    """Per maze, t-tests PPO vs OC on convergence time and on the shortest path, beside the paper's."""
+    rows = []
+    main = agents[agents["size"].isin(["", "V4"])]
+    for maze, mine in main.groupby("maze", sort=False):
+        paper = PAPER[PAPER.maze == maze].iloc[0]
+        ppo, oc = mine[mine.agent == "PPO"], mine[mine.agent == "OC"]
+        rows.append(
+            t_test(
+                ppo["convergence_steps"],
+                oc["convergence_steps"],
+                claim=f"{maze}: OC converges faster than PPO",
+                metric="convergence time (steps)",
+                labels=("PPO", "OC"),
+                paper_means=(paper.ppo_convergence, paper.oc_convergence),
+                paper_p=paper.p_convergence,
+            )
+        )
+        rows.append(
+            t_test(
+                ppo["best_length"],
+                oc["best_length"],
+                claim=f"{maze}: PPO's shortest path is a little shorter",
+                metric="shortest path (steps)",
+                labels=("PPO", "OC"),
+                paper_means=(paper.ppo_path, paper.oc_path),
+            )
+        )
+    return claims_table(rows)
+
+
+def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
+    """The paper's table beside ours: per maze and agent, mean convergence time and mean shortest path."""
+    rows = []
+    for (maze, agent, size), mine in agents.groupby(["maze", "agent", "size"], sort=False):
+        if size in ("", "V4"):
+            paper = PAPER[PAPER.maze == maze].iloc[0]
+            key = "ppo" if agent == "PPO" else "oc"
+            paper_conv, paper_path = paper[f"{key}_convergence"], paper[f"{key}_path"]
+        else:
+            paper_conv = PAPER_MODEL_SIZES.set_index("size").loc[size, "convergence"]
+            paper_path = float("nan")
+        rows.append(
+            {
+                "maze": maze,
+                "agent": agent if size in ("", "V4") else f"{agent} {size}",
+                "seeds": len(mine),
+                "converged": int(mine["converged"].sum()),
+                "convergence (ours)": float(mine["convergence_steps"].mean()),
+                "convergence (paper)": paper_conv,
+                "shortest path (ours)": float(mine["best_length"].mean()),
+                "shortest path (paper)": paper_path,
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> ExperimentResult:
+    """Train every condition (resuming an interrupted run), test the claims, write the tables."""
+    scale = scale or default_scale()
+    return run_experiment(NAME, conditions(scale), claims, paper_table, scale, out_dir, progress)

@@ -1,0 +1,91 @@
+"""Experiment 4: the termination regulariser ξ, swept from 0.00 to 0.10 (four rooms).
+
+Claim of the paper: ξ matters. Over ξ ∈ {0.00, 0.01, …, 0.10} (5 seeds each), a one-way
+ANOVA finds significant differences in convergence time (p = 2.7e-10), average option length
+(p = 7.9e-09) and shortest path (p = 1.4e-06): larger ξ gives longer options (1.03 steps at
+ξ = 0 to 33–45 at ξ ≥ 0.08), slower convergence and longer paths — the options degenerate.
+
+ξ is a per-agent setting, so the whole sweep (55 agents at paper scale) trains as one batch
+in lockstep (:class:`~hrl_teach.deep.OptionCriticTrainer`). The option length is the mean
+duration of the completed options (spec §8; ``mean_option_length``).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from hrl_teach.deep import preset
+from hrl_teach.experiments.base import Condition, ExperimentResult, Scale, default_scale, run_experiment
+from hrl_teach.stats import claims_table, one_way_anova
+
+__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "paper_table", "run"]
+
+NAME = "exp4_termination_sweep"
+MAZE = "four_rooms"
+
+#: The paper's experiment-4 table (spec §9): per ξ, mean convergence time, option length, shortest path.
+PAPER = pd.DataFrame(
+    [
+        (0.00, 91826.2, 1.033, 31.4),
+        (0.01, 112609.8, 4.960, 32.0),
+        (0.02, 145782.4, 5.168, 30.6),
+        (0.03, 117765.0, 6.814, 31.6),
+        (0.04, 189630.2, 5.786, 31.2),
+        (0.05, 239664.8, 8.655, 33.8),
+        (0.06, 422088.8, 16.801, 37.0),
+        (0.07, 419348.4, 24.593, 42.6),
+        (0.08, 500578.8, 45.302, 50.4),
+        (0.09, 441668.2, 36.145, 46.8),
+        (0.10, 500335.6, 33.392, 41.8),
+    ],
+    columns=["xi", "convergence", "option_length", "path"],
+)
+#: The paper's ANOVA p-values.
+PAPER_P = {"convergence": 2.721e-10, "option_length": 7.927e-09, "path": 1.415e-06}
+
+_METRICS = (
+    ("convergence_steps", "convergence", "ξ changes the convergence time", "convergence time (steps)"),
+    ("mean_option_length", "option_length", "ξ changes the average option length", "average option length (steps)"),
+    ("best_length", "path", "ξ changes the shortest path", "shortest path (steps)"),
+)
+
+
+def conditions(scale: Scale) -> list[Condition]:
+    """One batch: every ξ of ``scale.xis`` × every seed, learned terminations, four rooms."""
+    configs = [
+        preset("paper", maze=MAZE, seed=s, step_cap=scale.step_cap, termination_reg=xi)
+        for xi in scale.xis
+        for s in scale.seeds
+    ]
+    return [Condition(f"sweep-{MAZE}", configs, {"maze": MAZE})]
+
+
+def claims(agents: pd.DataFrame) -> pd.DataFrame:
+    """One-way ANOVA across ξ on convergence time, average option length and shortest path."""
+    rows = [
+        one_way_anova(agents[column], agents["termination_reg"], claim=claim, metric=metric, paper_p=PAPER_P[key])
+        for column, key, claim, metric in _METRICS
+    ]
+    return claims_table(rows)
+
+
+def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
+    """Per ξ: our means beside the paper's (convergence time, option length, shortest path)."""
+    paper = PAPER.set_index(PAPER["xi"].round(2))
+    rows = []
+    for xi, mine in agents.groupby("termination_reg", sort=True):
+        key = round(float(xi), 2)
+        row = {"xi": float(xi), "seeds": len(mine), "converged": int(mine["converged"].sum())}
+        for column, name, _, _ in _METRICS:
+            row[f"{name} (ours)"] = float(mine[column].mean())
+            row[f"{name} (paper)"] = float(paper.loc[key, name]) if key in paper.index else float("nan")
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> ExperimentResult:
+    """Train the sweep (resuming an interrupted run), run the ANOVAs, write the tables."""
+    scale = scale or default_scale()
+    return run_experiment(NAME, conditions(scale), claims, paper_table, scale, out_dir, progress)

@@ -1,0 +1,332 @@
+"""hrl_teach.stats: the paper's t-tests and ANOVA, checked against scipy and by hand."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats as sps
+
+from hrl_teach.stats import claims_table, mean_ci, one_way_anova, t_test
+
+KEYS = {
+    "claim",
+    "metric",
+    "test",
+    "groups",
+    "n",
+    "ours",
+    "paper",
+    "statistic",
+    "df",
+    "p_value",
+    "paper_p",
+    "direction_agrees",
+    "significance_agrees",
+    "verdict",
+    "dropped",
+}
+
+# Fixed data: two conditions, 5 seeds each (like experiments 1–3).
+PPO = [49_812.0, 51_020.0, 47_310.0, 48_900.0, 48_913.0]
+OC = [44_100.0, 46_250.0, 43_980.0, 45_600.0, 44_500.0]
+
+
+def tt(a, b, **kw):
+    kw.setdefault("claim", "c")
+    kw.setdefault("metric", "m")
+    return t_test(a, b, **kw)
+
+
+def anova(values, groups, **kw):
+    kw.setdefault("claim", "c")
+    kw.setdefault("metric", "m")
+    return one_way_anova(values, groups, **kw)
+
+
+# --------------------------------------------------------------------------- t-test numbers
+
+
+def test_t_test_hand_computed_example():
+    # x̄ = 2 and 5, s² = 1 each, s_p = 1, t = −3 / √(2/3) = −3.674, df = 4.
+    row = tt([1, 2, 3], [4, 5, 6])
+    assert row["statistic"] == pytest.approx(-3 / math.sqrt(2 / 3), abs=1e-9)
+    assert round(row["statistic"], 3) == -3.674
+    assert row["df"] == 4
+    assert row["p_value"] == pytest.approx(2 * sps.t.sf(3 / math.sqrt(2 / 3), 4), abs=1e-12)
+    assert row["p_value"] == pytest.approx(0.0213, abs=1e-3)
+    assert set(row) == KEYS
+    assert row["test"] == "Student t"
+
+
+def test_t_test_matches_scipy_pooled():
+    row = tt(PPO, OC, labels=("PPO", "OC"))
+    ref = sps.ttest_ind(PPO, OC, equal_var=True)
+    assert row["statistic"] == pytest.approx(ref.statistic, rel=1e-10)
+    assert row["p_value"] == pytest.approx(ref.pvalue, rel=1e-10)
+    assert row["df"] == 8
+    assert row["groups"] == "PPO vs OC"
+    assert row["n"] == "5 / 5"
+    assert row["ours"] == f"{np.mean(PPO):,.0f} / {np.mean(OC):,.0f}"
+    assert row["ours"] == "49,191 / 44,886"
+    assert row["dropped"] == 0
+
+
+def test_t_test_is_pooled_not_welch():
+    # Unequal n and very unequal variances: pooled and Welch give clearly different answers.
+    a = [10.0, 10.5, 9.5, 10.2, 9.8, 10.1, 9.9]
+    b = [12.0, 20.0, 5.0]
+    row = tt(a, b)
+    pooled = sps.ttest_ind(a, b, equal_var=True)
+    welch = sps.ttest_ind(a, b, equal_var=False)
+    assert row["statistic"] == pytest.approx(pooled.statistic, rel=1e-10)
+    assert row["p_value"] == pytest.approx(pooled.pvalue, rel=1e-10)
+    assert row["df"] == len(a) + len(b) - 2
+    assert row["p_value"] != pytest.approx(welch.pvalue, rel=1e-2)
+    assert row["statistic"] != pytest.approx(welch.statistic, rel=1e-2)
+
+
+def test_small_values_use_three_significant_digits():
+    row = tt([1.0, 1.05, 1.04], [33.4, 33.5, 33.3], paper_means=(0.5, 1234.5))
+    assert row["ours"] == "1.03 / 33.4"
+    assert row["paper"] == "0.5 / 1,234"
+
+
+# --------------------------------------------------------------------------- verdicts
+
+
+def test_verdict_agrees():
+    row = tt(PPO, OC, paper_means=(50_000, 45_000), paper_p=0.001)
+    assert row["direction_agrees"] is True
+    assert row["significance_agrees"] is True
+    assert row["verdict"] == "agrees"
+    assert row["paper"] == "50,000 / 45,000"
+    assert row["paper_p"] == 0.001
+
+
+def test_verdict_direction_differs():
+    row = tt(PPO, OC, paper_means=(40_000, 45_000), paper_p=0.001)
+    assert row["direction_agrees"] is False
+    assert row["verdict"] == "direction differs"
+
+
+def test_verdict_significance_differs():
+    # Ours is clearly significant; the paper reported p = 0.4.
+    row = tt(PPO, OC, paper_means=(50_000, 45_000), paper_p=0.4)
+    assert row["p_value"] < 0.05
+    assert row["direction_agrees"] is True
+    assert row["significance_agrees"] is False
+    assert row["verdict"] == "direction agrees, significance differs"
+
+
+def test_alpha_moves_the_significance_call():
+    # p ≈ 0.021: significant at 0.05, not at 0.01; the paper's p = 0.03 follows the same cut.
+    at_05 = tt([1, 2, 3], [4, 5, 6], paper_means=(2, 5), paper_p=0.03)
+    at_01 = tt([1, 2, 3], [4, 5, 6], paper_means=(2, 5), paper_p=0.001, alpha=0.01)
+    assert at_05["verdict"] == "agrees"
+    assert at_01["significance_agrees"] is False
+
+
+def test_verdict_without_paper_info():
+    sig = tt([1, 2, 3], [4, 5, 6])
+    assert sig["verdict"] == "significant (p = 0.021)"
+    assert sig["direction_agrees"] is None and sig["significance_agrees"] is None
+    assert sig["paper"] == "" and math.isnan(sig["paper_p"])
+    ns = tt([1, 2, 3], [1.5, 2.5, 3.5])
+    assert ns["verdict"].startswith("not significant (p = ")
+
+
+def test_direction_none_when_difference_is_zero():
+    row = tt([1, 2, 3], [3, 2, 1], paper_means=(1, 2), paper_p=0.5)
+    assert row["direction_agrees"] is None
+    assert row["significance_agrees"] is True
+    row = tt([1, 2, 3], [4, 5, 6], paper_means=(2, 2))
+    assert row["direction_agrees"] is None
+
+
+def test_inconclusive_with_one_run():
+    row = tt([5.0], [1, 2, 3], paper_means=(5, 2), paper_p=0.01)
+    assert row["verdict"] == "inconclusive (fewer than 2 runs in a group)"
+    assert math.isnan(row["p_value"]) and math.isnan(row["statistic"])
+    assert row["significance_agrees"] is None
+    assert row["n"] == "1 / 3"
+
+
+def test_inconclusive_without_variation():
+    row = tt([3, 3, 3], [3, 3, 3], paper_p=0.01)
+    assert row["verdict"] == "inconclusive (no variation)"
+    assert math.isnan(row["p_value"])
+    assert row["significance_agrees"] is None
+    # different constants: t = ±∞ is meaningless, still inconclusive
+    assert tt([1, 1, 1], [2, 2, 2])["verdict"] == "inconclusive (no variation)"
+
+
+def test_infinite_values_are_dropped_and_counted():
+    a = [1.0, 2.0, 3.0, math.inf]
+    b = [4.0, math.nan, 5.0, 6.0, -math.inf]
+    row = tt(a, b)
+    clean = tt([1, 2, 3], [4, 5, 6])
+    assert row["dropped"] == 3
+    assert row["n"] == "3 / 3"
+    assert row["statistic"] == pytest.approx(clean["statistic"])
+    assert row["p_value"] == pytest.approx(clean["p_value"])
+    # a group with every run dropped is inconclusive, not an error
+    gone = tt([math.inf, math.inf], [1, 2, 3])
+    assert gone["dropped"] == 2
+    assert gone["verdict"] == "inconclusive (fewer than 2 runs in a group)"
+
+
+# --------------------------------------------------------------------------- ANOVA
+
+
+def _xi_sweep(seed=0, k=11, n=5):
+    rng = np.random.default_rng(seed)
+    groups = np.repeat(np.linspace(0.0, 1.0, k), n)
+    values = rng.normal(10 + 3 * groups, 1.0 + groups)
+    return values, groups
+
+
+def test_anova_matches_scipy_f_oneway():
+    values, groups = _xi_sweep()
+    row = anova(values, groups, paper_p=0.001)
+    ref = sps.f_oneway(*[values[groups == g] for g in np.unique(groups)])
+    assert row["statistic"] == pytest.approx(ref.statistic, rel=1e-10)
+    assert row["p_value"] == pytest.approx(ref.pvalue, rel=1e-10)
+    assert row["df"] == "10, 44"
+    assert row["groups"] == "11 groups"
+    assert row["n"] == "55 runs"
+    assert row["test"] == "one-way ANOVA"
+    assert row["direction_agrees"] is None
+    assert row["paper"] == ""
+    assert set(row) == KEYS
+    assert row["significance_agrees"] == ((row["p_value"] < 0.05) == (0.001 < 0.05))
+
+
+def test_anova_unequal_sizes_and_string_labels_match_scipy():
+    data = {"low": [3.1, 2.9, 3.4], "mid": [1.0, 1.1, 0.9, 1.05], "high": [33.0, 34.1, 33.2, 33.3, 33.9]}
+    values = [v for vs in data.values() for v in vs]
+    groups = [g for g, vs in data.items() for _ in vs]
+    row = anova(values, groups)
+    ref = sps.f_oneway(*data.values())
+    assert row["statistic"] == pytest.approx(ref.statistic, rel=1e-10)
+    assert row["p_value"] == pytest.approx(ref.pvalue, rel=1e-10)
+    assert row["df"] == "2, 9"
+    assert row["ours"] == "1.01 … 33.5"
+    assert row["verdict"].startswith("significant (p = ")
+
+
+def test_anova_with_two_groups_is_the_squared_t_test():
+    row_f = anova(PPO + OC, ["PPO"] * 5 + ["OC"] * 5)
+    row_t = tt(PPO, OC)
+    assert row_f["statistic"] == pytest.approx(row_t["statistic"] ** 2, rel=1e-10)
+    assert row_f["p_value"] == pytest.approx(row_t["p_value"], rel=1e-10)
+
+
+def test_anova_significance_verdicts():
+    values, groups = _xi_sweep()
+    assert anova(values, groups, paper_p=0.01)["verdict"] == "significance agrees"
+    differs = anova(values, groups, paper_p=0.3)
+    assert differs["significance_agrees"] is False
+    assert differs["verdict"] == "significance differs"
+    flat = anova([1, 2, 3, 1.1, 2.1, 2.9], [0, 0, 0, 1, 1, 1], paper_p=0.5)
+    assert flat["p_value"] > 0.5 and flat["verdict"] == "significance agrees"
+
+
+def test_anova_drops_nonfinite_and_inconclusive_cases():
+    values, groups = _xi_sweep()
+    values = values.copy()
+    values[[0, 7]] = math.inf
+    row = anova(values, groups)
+    keep = np.isfinite(values)
+    ref = sps.f_oneway(*[values[keep & (groups == g)] for g in np.unique(groups)])
+    assert row["dropped"] == 2
+    assert row["n"] == "53 runs"
+    assert row["df"] == "10, 42"
+    assert row["statistic"] == pytest.approx(ref.statistic, rel=1e-10)
+
+    one_group = anova([1, 2, 3, math.inf], ["a", "a", "a", "b"], paper_p=0.01)
+    assert one_group["verdict"].startswith("inconclusive")
+    assert math.isnan(one_group["p_value"]) and one_group["significance_agrees"] is None
+    no_replicates = anova([1, 2, 3], ["a", "b", "c"])
+    assert no_replicates["verdict"].startswith("inconclusive")
+    assert no_replicates["df"] == "2, 0"
+    constant = anova([2, 2, 5, 5], [0, 0, 1, 1])
+    assert constant["verdict"] == "inconclusive (no variation)"
+    assert math.isnan(constant["p_value"])
+
+
+# --------------------------------------------------------------------------- table and CI
+
+
+def test_claims_table_column_order():
+    rows = [tt(PPO, OC, claim="exp1", metric="convergence"), anova(*_xi_sweep(), claim="exp4", metric="length")]
+    rows[0]["note"] = "extra"
+    table = claims_table(rows)
+    assert isinstance(table, pd.DataFrame)
+    assert list(table.columns) == [
+        "claim",
+        "metric",
+        "test",
+        "groups",
+        "n",
+        "paper",
+        "ours",
+        "paper_p",
+        "p_value",
+        "statistic",
+        "df",
+        "direction_agrees",
+        "significance_agrees",
+        "verdict",
+        "dropped",
+        "note",
+    ]
+    assert list(table["claim"]) == ["exp1", "exp4"]
+    assert list(claims_table([]).columns)[:3] == ["claim", "metric", "test"]
+    with pytest.raises(ValueError, match="not a dict"):
+        claims_table([("exp1", 0.1)])
+
+
+def test_mean_ci_known_data():
+    # [1, 2, 3, 4]: x̄ = 2.5, s = √(5/3), half-width = t_{0.975, 3}·s/2.
+    mean, low, high = mean_ci([1, 2, 3, 4])
+    half = sps.t.ppf(0.975, 3) * math.sqrt(5 / 3) / 2
+    assert mean == 2.5
+    assert low == pytest.approx(2.5 - half, rel=1e-12)
+    assert high == pytest.approx(2.5 + half, rel=1e-12)
+    assert high - low == pytest.approx(2 * 2.054, abs=1e-3)
+    _, low90, high90 = mean_ci([1, 2, 3, 4], confidence=0.9)
+    assert low < low90 < high90 < high
+    assert mean_ci([1, 2, 3, 4, math.inf, math.nan]) == pytest.approx((mean, low, high))
+    m, lo, hi = mean_ci([7.0, math.inf])
+    assert m == 7.0 and math.isnan(lo) and math.isnan(hi)
+    assert all(math.isnan(v) for v in mean_ci([math.nan]))
+
+
+# --------------------------------------------------------------------------- bad input
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: tt([], [1, 2]), "a is empty"),
+        (lambda: tt([1, 2], []), "b is empty"),
+        (lambda: tt([1, 2], [3, 4], alpha=1.5), "alpha must be strictly between 0 and 1"),
+        (lambda: tt([1, 2], [3, 4], alpha=0), "alpha"),
+        (lambda: tt([1, 2], [3, 4], paper_p=2.0), "paper_p"),
+        (lambda: tt([1, 2], [3, 4], paper_means=(1.0,)), "paper_means"),
+        (lambda: tt([1, 2], [3, 4], labels=("only one",)), "labels"),
+        (lambda: tt([[1, 2], [3, 4]], [3, 4]), "1-D"),
+        (lambda: tt(["x", "y"], [3, 4]), "numbers"),
+        (lambda: anova([1, 2, 3], [0, 1]), "same length"),
+        (lambda: anova([], []), "values is empty"),
+        (lambda: anova([1, 2], [0, None]), "missing labels"),
+        (lambda: anova([1, 2, 3, 4], [0, 0, 1, 1], alpha=-0.1), "alpha"),
+        (lambda: mean_ci([1, 2, 3], confidence=95), "confidence"),
+    ],
+)
+def test_bad_input_raises_clear_value_error(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
