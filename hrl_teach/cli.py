@@ -13,6 +13,7 @@ option-critic|ppo`` trains deep agents batched over seeds into a resumable run f
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 import time
 from pathlib import Path
@@ -334,13 +335,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     with pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", _readable_number):
         for number in numbers:
             module = get_experiment(number)
+            folder = root / f"{module.NAME}-{scale.name}"
+            if args.fresh and folder.exists():
+                shutil.rmtree(folder)
             print(
                 f"\nExperiment {number}: {EXPERIMENTS[number][1]} ({scale.name}: {len(scale.seeds)} seeds, "
-                f"cap {scale.step_cap:,} steps) → {root / f'{module.NAME}-{scale.name}'}",
+                f"cap {scale.step_cap:,} steps) → {folder}",
                 flush=True,
             )
             try:
-                result = module.run(scale, root / f"{module.NAME}-{scale.name}", progress=not args.quiet)
+                result = module.run(scale, folder, progress=not args.quiet)
             except FileExistsError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return 2
@@ -415,6 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--seeds", type=int, nargs="+", help="override the scale's seeds")
     experiment.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
     experiment.add_argument("--out", help="results root (default: the checkout's results/)")
+    experiment.add_argument("--fresh", action="store_true", help="start over: delete the experiment's folder first")
     experiment.add_argument("--quiet", action="store_true", help="no progress bars")
     experiment.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
     experiment.set_defaults(func=_cmd_experiment)

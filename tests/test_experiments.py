@@ -1,0 +1,176 @@
+"""The paper's four experiments: their design, their claims' statistics, and resumable runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hrl_teach.cli import main
+from hrl_teach.deep import MODEL_SIZES, OptionCriticConfig, PPOConfig
+from hrl_teach.experiments import exp1_ppo_vs_oc as exp1
+from hrl_teach.experiments import exp2_critic_subgoals as exp2
+from hrl_teach.experiments import exp3_handset_subgoals as exp3
+from hrl_teach.experiments import exp4_termination_sweep as exp4
+from hrl_teach.experiments.base import Condition, Scale, run_conditions
+from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+
+TINY = Scale(
+    seeds=(0, 1), step_cap=1200, mazes=("one_room_small_obstacles",), xis=(0.0, 0.1), model_sizes=False, name="tiny"
+)
+
+
+# --- design: the conditions are the paper's ------------------------------------------------------
+
+
+def test_experiment_1_at_paper_scale_is_oc_and_ppo_on_three_mazes_plus_the_model_sizes():
+    conditions = exp1.conditions(Scale.paper())
+    assert [c.name for c in conditions] == [
+        "oc-one_room_small_obstacles",
+        "ppo-one_room_small_obstacles",
+        "oc-one_room_large_obstacle",
+        "ppo-one_room_large_obstacle",
+        "oc-four_rooms",
+        "ppo-four_rooms",
+        "ppo_V1-four_rooms",
+        "ppo_V2-four_rooms",
+        "ppo_V3-four_rooms",
+    ]
+    for c in conditions:
+        assert [cfg.seed for cfg in c.configs] == [0, 1, 2, 3, 4]
+        assert all(cfg.step_cap == 500_000 and cfg.maze == c.labels["maze"] for cfg in c.configs)
+        if c.labels["agent"] == "OC":
+            assert all(isinstance(cfg, OptionCriticConfig) and cfg.termination_reg == 0.01 for cfg in c.configs)
+        else:
+            assert all(isinstance(cfg, PPOConfig) for cfg in c.configs)
+            assert {cfg.hidden for cfg in c.configs} == {MODEL_SIZES[c.labels["size"]]}
+
+
+def test_experiments_2_and_3_compare_termination_modes_on_four_rooms():
+    two, three = exp2.conditions(Scale.paper()), exp3.conditions(Scale.paper())
+    assert [c.configs[0].termination for c in two] == ["learned", "every_step"]
+    assert [c.configs[0].termination for c in three] == ["learned", "handset"]
+    assert three[1].configs[0].handset_option_choice == "room"  # the paper's text
+    for c in two + three:
+        assert {cfg.maze for cfg in c.configs} == {"four_rooms"} and len(c.configs) == 5
+
+
+def test_experiment_4_is_one_batch_of_eleven_xi_times_five_seeds():
+    (sweep,) = exp4.conditions(Scale.paper())
+    xis = sorted({round(cfg.termination_reg, 2) for cfg in sweep.configs})
+    assert xis == [round(0.01 * i, 2) for i in range(11)] and len(sweep.configs) == 55
+    assert {cfg.termination for cfg in sweep.configs} == {"learned"}
+
+
+def test_scale_and_condition_refuse_bad_sizes():
+    with pytest.raises(ValueError, match="seeds must be one or more integers"):
+        Scale(seeds=())
+    with pytest.raises(ValueError, match="seeds must differ"):
+        Scale(seeds=(1, 1))
+    with pytest.raises(ValueError, match="step_cap must be a positive integer"):
+        Scale(step_cap=0)
+    with pytest.raises(ValueError, match="xis must be one or more numbers ≥ 0"):
+        Scale(xis=(-0.1,))
+    with pytest.raises(ValueError, match="folder name"):
+        Condition("a/b", (PPOConfig(),))
+    with pytest.raises(ValueError, match="no experiment 5"):
+        get_experiment(5)
+    assert sorted(EXPERIMENTS) == [1, 2, 3, 4]
+    assert get_experiment("4") is exp4
+
+
+# --- claims: the statistics say what the data say -----------------------------------------------
+
+
+def _agents(groups: dict[tuple, dict[str, list[float]]], keys: tuple[str, ...]) -> pd.DataFrame:
+    rows = []
+    for labels, columns in groups.items():
+        n = len(next(iter(columns.values())))
+        for i in range(n):
+            rows.append({**dict(zip(keys, labels, strict=True)), **{k: v[i] for k, v in columns.items()}})
+    return pd.DataFrame(rows)
+
+
+def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_reversed():
+    rng = np.random.default_rng(0)
+    groups = {}
+    for maze in ("four_rooms",):
+        groups[("OC", maze, "")] = {
+            "convergence_steps": list(170_000 + rng.normal(0, 5_000, 5)),
+            "best_length": [31, 32, 30, 33, 31],
+        }
+        groups[("PPO", maze, "V4")] = {
+            "convergence_steps": list(460_000 + rng.normal(0, 5_000, 5)),
+            "best_length": [29, 30, 28, 30, 29],
+        }
+    claims = exp1.claims(_agents(groups, ("agent", "maze", "size")))
+    conv = claims[claims.metric.str.startswith("convergence")].iloc[0]
+    assert conv.verdict == "agrees" and conv.p_value < 1e-6 and conv.paper_p == 0.036
+    path = claims[claims.metric.str.startswith("shortest")].iloc[0]
+    assert path.direction_agrees  # PPO's paths shorter, as in the paper
+    swapped = {
+        ("OC", "four_rooms", ""): groups[("PPO", "four_rooms", "V4")],
+        ("PPO", "four_rooms", "V4"): groups[("OC", "four_rooms", "")],
+    }
+    reversed_claims = exp1.claims(_agents(swapped, ("agent", "maze", "size")))
+    assert reversed_claims.iloc[0].verdict == "direction differs"
+
+
+def test_experiment_4_anova_finds_options_that_lengthen_with_xi():
+    rng = np.random.default_rng(1)
+    groups = {
+        (xi,): {
+            "convergence_steps": list(100_000 + 3e6 * xi + rng.normal(0, 10_000, 5)),
+            "mean_option_length": list(1 + 300 * xi + rng.normal(0, 1, 5)),
+            "best_length": list(31 + rng.normal(0, 1, 5)),
+        }
+        for xi in (0.0, 0.05, 0.1)
+    }
+    claims = exp4.claims(_agents(groups, ("termination_reg",))).set_index("metric")
+    assert claims.loc["average option length (steps)", "p_value"] < 1e-6
+    assert claims.loc["average option length (steps)", "verdict"] == "significance agrees"
+    assert claims.loc["shortest path (steps)", "p_value"] > 1e-3  # paths drawn alike: no effect to find
+    table = exp4.paper_table(_agents(groups, ("termination_reg",)).assign(converged=True))
+    assert table["option_length (paper)"].tolist() == [1.033, 8.655, 33.392]
+
+
+# --- runs: trained, written, resumed -------------------------------------------------------------
+
+
+def test_experiment_runs_writes_its_tables_and_reads_a_finished_run_back(tmp_path):
+    out = tmp_path / "exp3"
+    result = exp3.run(TINY, out, progress=False)
+    assert len(result.agents) == 4 and set(result.agents.variant) == {"model_set", "hand_set"}
+    assert (result.agents.convergence_steps >= 1200).all()  # nothing converges in 1,200 steps: capped
+    assert {"agents.csv", "claims.csv", "paper_table.csv", "scale.json"} <= {p.name for p in out.iterdir()}
+    assert list(result.claims.metric) == ["convergence time (steps)", "shortest path (steps)"]
+    assert result.paper_table["convergence (paper)"].tolist() == [163815.0, 350398.4]
+    checkpoints = sorted(out.glob("*/checkpoint.pt"))
+    stamps = [p.stat().st_mtime_ns for p in checkpoints]
+    again = exp3.run(TINY, out, progress=False)
+    assert [p.stat().st_mtime_ns for p in checkpoints] == stamps  # read back, not retrained
+    pd.testing.assert_frame_equal(again.agents, result.agents)
+
+
+def test_an_interrupted_experiment_finishes_the_missing_conditions_only(tmp_path):
+    conditions = exp2.conditions(TINY)
+    first, _ = run_conditions(conditions[:1], tmp_path, progress=False)  # "interrupted" after one condition
+    stamp = (tmp_path / conditions[0].name / "checkpoint.pt").stat().st_mtime_ns
+    agents, episodes = run_conditions(conditions, tmp_path, progress=False)
+    assert (tmp_path / conditions[0].name / "checkpoint.pt").stat().st_mtime_ns == stamp
+    assert list(agents.condition.unique()) == [c.name for c in conditions]
+    pd.testing.assert_frame_equal(agents[agents.condition == conditions[0].name].reset_index(drop=True), first)
+    assert set(episodes.variant) == {"learned", "every_step"}
+
+
+def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):
+    args = ["experiment", "4", "--seeds", "0", "--step-cap", "800", "--out", str(tmp_path), "--quiet"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "Experiment 4: the termination regulariser ξ" in out and "exp4_termination_sweep-paper-custom" in out
+    claim_lines = [line for line in out.splitlines() if line[:4] in ("  ✓ ", "  ~ ", "  ? ", "  ✗ ")]
+    assert len(claim_lines) == 3 and all(line.startswith("  ? ") for line in claim_lines)  # one seed: inconclusive
+    assert "inconclusive" in claim_lines[0]
+    assert main([*args, "--fresh"]) == 0
+    assert main(["experiment", "4", "--seeds", "-1", "--out", str(tmp_path)]) == 2
+    assert "seeds must be one or more integers ≥ 0" in capsys.readouterr().err
