@@ -296,7 +296,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
 def _verdict_mark(verdict: str) -> str:
     """✓ agrees with the paper, ~ same direction but not the same significance, ? inconclusive, ✗ differs."""
-    if verdict in ("agrees", "significance agrees") or verdict.startswith("direction agrees (no paper p"):
+    if verdict.startswith(("agrees", "significance agrees", "direction agrees (no paper p")):
         return "✓"
     if verdict.startswith(("inconclusive", "significant", "not significant")):
         return "?"

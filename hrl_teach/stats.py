@@ -45,6 +45,10 @@ Each test returns one tidy row (a dict); :func:`claims_table` stacks rows into a
 * *direction agrees*: sign(x̄₁ − x̄₂) is the same as in the paper's means.
 * *significance agrees*: (p < α) is the same as (paper's p < α).
 
+Where the paper found a significant difference, a row "agrees" when both agree. Where the
+paper found none (p ≥ α), only the significance is compared ("agrees (neither significant)"):
+the sign of a difference the paper did not find is noise.
+
 With 5 seeds per group the tests have little power, so "significance differs" is often a
 question of sample size rather than a contradiction; the direction is the sturdier check.
 
@@ -145,7 +149,12 @@ def _fmt_p(p: float) -> str:
     return f"{p:.1e}" if p < 0.001 else f"{p:.3f}"
 
 
-def _verdict(direction: bool | None, significance: bool | None, p: float, alpha: float) -> str:
+def _verdict(
+    direction: bool | None, significance: bool | None, p: float, alpha: float, paper_p: float | None = None
+) -> str:
+    if paper_p is not None and paper_p >= alpha and significance is not None:
+        # The paper found no difference: the sign of a difference that is not there is noise.
+        return "agrees (neither significant)" if significance else "significance differs"
     if direction is False:
         return "direction differs"
     if direction is True:
@@ -234,7 +243,7 @@ def t_test(
             direction = bool((ours_diff > 0) == (paper_diff > 0))
     significance = _significance(p_value, paper_p, alpha)
     if not verdict:
-        verdict = _verdict(direction, significance, p_value, alpha)
+        verdict = _verdict(direction, significance, p_value, alpha, paper_p)
 
     return {
         "claim": claim,

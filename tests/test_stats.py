@@ -118,7 +118,17 @@ def test_verdict_significance_differs():
     assert row["p_value"] < 0.05
     assert row["direction_agrees"] is True
     assert row["significance_agrees"] is False
-    assert row["verdict"] == "direction agrees, significance differs"
+    assert row["verdict"] == "significance differs"  # the paper found no difference: direction is not compared
+    # The paper's difference significant, ours not: the direction still counts.
+    weak = tt([1, 2, 3, 4], [2, 3, 4, 5], paper_means=(1, 2), paper_p=0.001)
+    assert weak["p_value"] > 0.05 and weak["verdict"] == "direction agrees, significance differs"
+
+
+def test_verdict_when_neither_finds_a_difference_ignores_the_direction():
+    row = tt([1, 2, 3], [1.5, 2.5, 3.5], paper_means=(1, 2), paper_p=0.45)  # ours: a < b too, p ≈ 0.58
+    assert row["verdict"] == "agrees (neither significant)"
+    flipped = tt([1.5, 2.5, 3.5], [1, 2, 3], paper_means=(1, 2), paper_p=0.45)  # a > b: still no difference
+    assert flipped["direction_agrees"] is False and flipped["verdict"] == "agrees (neither significant)"
 
 
 def test_alpha_moves_the_significance_call():

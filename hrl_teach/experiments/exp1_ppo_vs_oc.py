@@ -78,7 +78,9 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
             t_test(
                 ppo["convergence_steps"],
                 oc["convergence_steps"],
-                claim=f"{maze}: OC converges faster than PPO",
+                claim=f"{maze}: OC converges faster than PPO"
+                if paper.p_convergence < 0.05
+                else f"{maze}: OC and PPO converge about equally fast",
                 metric="convergence time (steps)",
                 labels=("PPO", "OC"),
                 paper_means=(paper.ppo_convergence, paper.oc_convergence),
