@@ -12,7 +12,7 @@ from hrl_teach.experiments import exp1_ppo_vs_oc as exp1
 from hrl_teach.experiments import exp2_critic_subgoals as exp2
 from hrl_teach.experiments import exp3_handset_subgoals as exp3
 from hrl_teach.experiments import exp4_termination_sweep as exp4
-from hrl_teach.experiments.base import Condition, Scale, run_conditions
+from hrl_teach.experiments.base import NO_CONVERGENCE, Condition, Scale, run_conditions
 from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
 
 TINY = Scale(
@@ -103,7 +103,7 @@ def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_revers
             "convergence_steps": list(460_000 + rng.normal(0, 5_000, 5)),
             "best_length": [29, 30, 28, 30, 29],
         }
-    claims = exp1.claims(_agents(groups, ("agent", "maze", "size")))
+    claims = exp1.claims(_agents(groups, ("agent", "maze", "size")).assign(converged=True))
     conv = claims[claims.metric.str.startswith("convergence")].iloc[0]
     assert conv.verdict == "agrees" and conv.p_value < 1e-6 and conv.paper_p == 0.036
     path = claims[claims.metric.str.startswith("shortest")].iloc[0]
@@ -112,7 +112,9 @@ def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_revers
         ("OC", "four_rooms", ""): groups[("PPO", "four_rooms", "V4")],
         ("PPO", "four_rooms", "V4"): groups[("OC", "four_rooms", "")],
     }
-    reversed_claims = exp1.claims(_agents(swapped, ("agent", "maze", "size")))
+    reversed_claims = exp1.claims(_agents(swapped, ("agent", "maze", "size")).assign(converged=True))
+    capped = exp1.claims(_agents(groups, ("agent", "maze", "size")).assign(converged=False))
+    assert capped.iloc[0].verdict == NO_CONVERGENCE and capped.iloc[1].verdict != NO_CONVERGENCE
     assert reversed_claims.iloc[0].verdict == "direction differs"
 
 
@@ -144,6 +146,7 @@ def test_experiment_runs_writes_its_tables_and_reads_a_finished_run_back(tmp_pat
     assert (result.agents.convergence_steps >= 1200).all()  # nothing converges in 1,200 steps: capped
     assert {"agents.csv", "claims.csv", "paper_table.csv", "scale.json"} <= {p.name for p in out.iterdir()}
     assert list(result.claims.metric) == ["convergence time (steps)", "shortest path (steps)"]
+    assert result.claims.verdict.iloc[0] == NO_CONVERGENCE  # capped times are not convergence times
     assert result.paper_table["convergence (paper)"].tolist() == [163815.0, 350398.4]
     checkpoints = sorted(out.glob("*/checkpoint.pt"))
     stamps = [p.stat().st_mtime_ns for p in checkpoints]

@@ -23,7 +23,6 @@ or ``Scale.fast()`` (a few seeds, a small cap: minutes on a laptop, statistics m
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -194,9 +193,18 @@ def run_conditions(
     return pd.concat(agents, ignore_index=True), pd.concat(episodes, ignore_index=True)
 
 
-def finite_or_nan(x: float) -> float:
-    """``x`` if finite, else NaN (an agent that never found a path has best length ∞)."""
-    return float(x) if math.isfinite(float(x)) else math.nan
+NO_CONVERGENCE = "inconclusive (no agent converged: every one stopped at the step cap)"
+
+
+def unless_all_capped(row: dict[str, Any], converged: pd.Series) -> dict[str, Any]:
+    """A convergence-time test's row, marked inconclusive when not one of the agents tested converged.
+
+    Their "convergence times" are then the step cap plus the overshoot of their last episode,
+    and a test on them only measures that noise.
+    """
+    if not bool(pd.Series(converged).astype(bool).any()):
+        row = {**row, "verdict": NO_CONVERGENCE, "direction_agrees": None, "significance_agrees": None}
+    return row
 
 
 def write_tables(result: ExperimentResult) -> None:
@@ -256,6 +264,7 @@ def variant_claims(
             ("best_length", "path", "shortest path (steps)"),
         )
     ]
+    rows[0] = unless_all_capped(rows[0], pd.concat([a["converged"], b["converged"]]))
     return claims_table(rows)
 
 

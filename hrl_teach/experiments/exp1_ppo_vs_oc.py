@@ -25,6 +25,7 @@ from hrl_teach.experiments.base import (
     Scale,
     default_scale,
     run_experiment,
+    unless_all_capped,
 )
 from hrl_teach.stats import claims_table, t_test
 
@@ -74,17 +75,21 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
     for maze, mine in main.groupby("maze", sort=False):
         paper = PAPER[PAPER.maze == maze].iloc[0]
         ppo, oc = mine[mine.agent == "PPO"], mine[mine.agent == "OC"]
+        converged = pd.concat([ppo["converged"], oc["converged"]])
         rows.append(
-            t_test(
-                ppo["convergence_steps"],
-                oc["convergence_steps"],
-                claim=f"{maze}: OC converges faster than PPO"
-                if paper.p_convergence < 0.05
-                else f"{maze}: OC and PPO converge about equally fast",
-                metric="convergence time (steps)",
-                labels=("PPO", "OC"),
-                paper_means=(paper.ppo_convergence, paper.oc_convergence),
-                paper_p=paper.p_convergence,
+            unless_all_capped(
+                t_test(
+                    ppo["convergence_steps"],
+                    oc["convergence_steps"],
+                    claim=f"{maze}: OC converges faster than PPO"
+                    if paper.p_convergence < 0.05
+                    else f"{maze}: OC and PPO converge about equally fast",
+                    metric="convergence time (steps)",
+                    labels=("PPO", "OC"),
+                    paper_means=(paper.ppo_convergence, paper.oc_convergence),
+                    paper_p=paper.p_convergence,
+                ),
+                converged,
             )
         )
         rows.append(

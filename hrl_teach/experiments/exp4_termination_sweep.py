@@ -17,7 +17,14 @@ from pathlib import Path
 import pandas as pd
 
 from hrl_teach.deep import preset
-from hrl_teach.experiments.base import Condition, ExperimentResult, Scale, default_scale, run_experiment
+from hrl_teach.experiments.base import (
+    Condition,
+    ExperimentResult,
+    Scale,
+    default_scale,
+    run_experiment,
+    unless_all_capped,
+)
 from hrl_teach.stats import claims_table, one_way_anova
 
 __all__ = ["PAPER", "PAPER_P", "claims", "conditions", "paper_table", "run"]
@@ -68,6 +75,8 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
         one_way_anova(agents[column], agents["termination_reg"], claim=claim, metric=metric, paper_p=PAPER_P[key])
         for column, key, claim, metric in _METRICS
     ]
+    if "converged" in agents.columns:
+        rows[0] = unless_all_capped(rows[0], agents["converged"])
     return claims_table(rows)
 
 
