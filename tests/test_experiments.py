@@ -39,7 +39,7 @@ def test_experiment_1_at_paper_scale_is_oc_and_ppo_on_three_mazes_plus_the_model
     for c in conditions:
         assert [cfg.seed for cfg in c.configs] == [0, 1, 2, 3, 4]
         assert all(cfg.step_cap == 500_000 and cfg.maze == c.labels["maze"] for cfg in c.configs)
-        if c.labels["agent"] == "OC":
+        if c.labels["algorithm"] == "OC":
             assert all(isinstance(cfg, OptionCriticConfig) and cfg.termination_reg == 0.01 for cfg in c.configs)
         else:
             assert all(isinstance(cfg, PPOConfig) for cfg in c.configs)
@@ -103,7 +103,7 @@ def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_revers
             "convergence_steps": list(460_000 + rng.normal(0, 5_000, 5)),
             "best_length": [29, 30, 28, 30, 29],
         }
-    claims = exp1.claims(_agents(groups, ("agent", "maze", "size")).assign(converged=True))
+    claims = exp1.claims(_agents(groups, ("algorithm", "maze", "size")).assign(converged=True))
     conv = claims[claims.metric.str.startswith("convergence")].iloc[0]
     assert conv.verdict == "agrees" and conv.p_value < 1e-6 and conv.paper_p == 0.036
     path = claims[claims.metric.str.startswith("shortest")].iloc[0]
@@ -112,8 +112,8 @@ def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_revers
         ("OC", "four_rooms", ""): groups[("PPO", "four_rooms", "V4")],
         ("PPO", "four_rooms", "V4"): groups[("OC", "four_rooms", "")],
     }
-    reversed_claims = exp1.claims(_agents(swapped, ("agent", "maze", "size")).assign(converged=True))
-    capped = exp1.claims(_agents(groups, ("agent", "maze", "size")).assign(converged=False))
+    reversed_claims = exp1.claims(_agents(swapped, ("algorithm", "maze", "size")).assign(converged=True))
+    capped = exp1.claims(_agents(groups, ("algorithm", "maze", "size")).assign(converged=False))
     assert capped.iloc[0].verdict == NO_CONVERGENCE and capped.iloc[1].verdict != NO_CONVERGENCE
     assert reversed_claims.iloc[0].verdict == "direction differs"
 
@@ -164,6 +164,18 @@ def test_an_interrupted_experiment_finishes_the_missing_conditions_only(tmp_path
     assert list(agents.condition.unique()) == [c.name for c in conditions]
     pd.testing.assert_frame_equal(agents[agents.condition == conditions[0].name].reset_index(drop=True), first)
     assert set(episodes.variant) == {"learned", "every_step"}
+    assert {"steps", "seed", "termination_reg"} <= set(episodes.columns)
+
+
+def test_episodes_carry_a_steps_column_and_each_agents_seed_and_xi():
+    from hrl_teach.experiments.base import _with_agent_settings
+
+    ppo = pd.DataFrame({"agent": [0, 0, 1], "length": [9, 8, 7], "total_steps": [9, 17, 7]})
+    out = _with_agent_settings(ppo, pd.DataFrame({"agent": [0, 1], "seed": [5, 6]}))
+    assert out["steps"].tolist() == [9, 17, 7] and out["seed"].tolist() == [5, 5, 6]
+    oc = pd.DataFrame({"agent": [1, 0], "length": [3, 4], "steps": [3, 4]})
+    out = _with_agent_settings(oc, pd.DataFrame({"agent": [0, 1], "seed": [0, 1], "termination_reg": [0.0, 0.1]}))
+    assert out["termination_reg"].tolist() == [0.1, 0.0] and out["steps"].tolist() == [3, 4]
 
 
 def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):

@@ -1,5 +1,9 @@
 """Every notebook under notebooks/ runs top to bottom in fast mode: as shipped (exercise stubs) and solved.
 
+Every chapter under chapters/ (the paper's four experiments; no exercises) runs top to bottom once in fast
+mode too, training its experiment at the fast scale into a fresh ``HRL_TEACH_RESULTS`` folder (minutes);
+select these tests with ``-k chapter``.
+
 * **As shipped** the exercise cells still ``raise NotImplementedError``; the check cells must show
   "not implemented" and the notebook must go on with the reference solutions.
 * **Solved**, each exercise cell (a code cell tagged ``exercise``) is replaced by the reference
@@ -30,7 +34,10 @@ from hrl_teach import homework as hw
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(p for p in NOTEBOOK_DIR.glob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
+CHAPTER_DIR = NOTEBOOK_DIR.parent / "chapters"
+CHAPTERS = sorted(p for p in CHAPTER_DIR.glob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
 CELL_TIMEOUT = 300  # seconds per cell
+CHAPTER_CELL_TIMEOUT = 1800  # a chapter's run() cell trains its experiment when no fast results are there yet
 KERNEL_NAME = "hrl-teach-test"
 _PROBE = "\n".join(
     [
@@ -75,8 +82,15 @@ def kernel_specs(tmp_path_factory: pytest.TempPathFactory) -> KernelSpecManager:
     return KernelSpecManager(kernel_dirs=[str(root)])
 
 
-def execute(nb: nbformat.NotebookNode, specs: KernelSpecManager, name: str) -> nbformat.NotebookNode:
-    """Run ``nb`` (with a probe cell first) in the test kernel; fail with the failing cell's error."""
+def execute(
+    nb: nbformat.NotebookNode,
+    specs: KernelSpecManager,
+    name: str,
+    *,
+    cwd: Path = NOTEBOOK_DIR,
+    timeout: int = CELL_TIMEOUT,
+) -> nbformat.NotebookNode:
+    """Run ``nb`` (with a probe cell first) in the test kernel, in ``cwd``; fail with the failing cell's error."""
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
     nb.cells.insert(0, nbformat.v4.new_code_cell(_PROBE))
     km = KernelManager(kernel_name=KERNEL_NAME, kernel_spec_manager=specs)
@@ -84,8 +98,8 @@ def execute(nb: nbformat.NotebookNode, specs: KernelSpecManager, name: str) -> n
         nb,
         km=km,
         kernel_name=KERNEL_NAME,
-        timeout=CELL_TIMEOUT,
-        resources={"metadata": {"path": str(NOTEBOOK_DIR)}},
+        timeout=timeout,
+        resources={"metadata": {"path": str(cwd)}},
     )
     try:
         client.execute(env={**os.environ, "HRL_TEACH_FAST": "1"})
@@ -152,3 +166,40 @@ def test_notebook_runs_top_to_bottom(path: Path, mode: str, kernel_specs: Kernel
             assert text.startswith(f"✗ {name}: Not implemented yet"), text
         else:
             assert text.startswith(f"✓ {name}: passed"), text
+
+
+# --------------------------------------------------------------------------- chapters (the paper's experiments)
+def test_there_are_chapters():
+    assert [p.name[:3] for p in CHAPTERS] == ["01_", "02_", "03_", "04_"], (
+        f"one chapter per experiment in {CHAPTER_DIR}"
+    )
+
+
+@pytest.mark.parametrize("path", CHAPTERS, ids=lambda p: f"chapter-{p.stem}")
+def test_chapter_committed_without_outputs_or_exercises(path: Path):
+    nb = nbformat.read(path, as_version=4)
+    nbformat.validate(nb)
+    dirty = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and (c.outputs or c.execution_count)]
+    assert not dirty, f"{path.name}: clear the outputs of cells {dirty} before committing"
+    assert not exercise_cells(nb), f"{path.name}: chapters have no exercise cells"
+    assert nb.metadata.get("kernelspec", {}).get("name") == "python3", f"{path.name}: no python3 kernelspec"
+    number = int(path.name[:2])
+    sources = "".join(c.source for c in nb.cells if c.cell_type == "code")
+    assert f"get_experiment({number})" in sources, f"{path.name} does not run experiment {number}"
+
+
+@pytest.mark.parametrize("path", CHAPTERS, ids=lambda p: f"chapter-{p.stem}")
+def test_chapter_runs_top_to_bottom(path: Path, kernel_specs: KernelSpecManager, tmp_path, monkeypatch):
+    monkeypatch.setenv("HRL_TEACH_RESULTS", str(tmp_path))  # trains what it shows, whatever results/ holds
+    nb = nbformat.read(path, as_version=4)
+    done = execute(nb, kernel_specs, path.name, cwd=CHAPTER_DIR, timeout=CHAPTER_CELL_TIMEOUT)
+    assert list(tmp_path.glob("*-fast/*/checkpoint.pt")), f"{path.name} did not train into HRL_TEACH_RESULTS"
+    images = sum("image/png" in out.get("data", {}) for cell in done.cells for out in cell.get("outputs", []))
+    assert images >= 2, f"{path.name}: expected its figures, found {images} images"
+    tables = [
+        out["data"]["text/html"]
+        for cell in done.cells
+        for out in cell.get("outputs", [])
+        if out.get("output_type") == "execute_result" and "text/html" in out.get("data", {})
+    ]
+    assert any("verdict" in html for html in tables), f"{path.name}: the claims table was not shown"

@@ -23,6 +23,7 @@ or ``Scale.fast()`` (a few seeds, a small cap: minutes on a laptop, statistics m
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -82,7 +83,7 @@ class Scale:
 
     @classmethod
     def fast(cls) -> Scale:
-        """Minutes on two cores: 3 seeds (2 for the costly PPO and ξ sweeps, see each experiment), small caps."""
+        """Minutes on two cores: 3 seeds, a 40,000-step cap, experiment 1 on the smallest maze, three values of ξ."""
         return cls(
             seeds=(0, 1, 2),
             step_cap=40_000,
@@ -102,7 +103,10 @@ _CHECKOUT = Path(__file__).resolve().parents[2]
 
 
 def results_root() -> Path:
-    """``results/`` of the source checkout when run from one (notebooks in any folder share it), else ``./results``."""
+    """Where experiments keep their runs: ``$HRL_TEACH_RESULTS`` if set, else ``results/`` of the source
+    checkout when run from one (notebooks in any folder share it), else ``./results``."""
+    if os.environ.get("HRL_TEACH_RESULTS"):
+        return Path(os.environ["HRL_TEACH_RESULTS"])
     return _CHECKOUT / "results" if (_CHECKOUT / "pyproject.toml").exists() else Path.cwd() / "results"
 
 
@@ -163,6 +167,17 @@ def _labelled(frame: pd.DataFrame, condition: Condition) -> pd.DataFrame:
     return frame
 
 
+def _with_agent_settings(episodes: pd.DataFrame, agents: pd.DataFrame) -> pd.DataFrame:
+    """Episodes with a ``steps`` column for either agent (PPO records ``total_steps``) and each agent's seed and ξ."""
+    episodes = episodes.copy()
+    if "steps" not in episodes.columns and "total_steps" in episodes.columns:
+        episodes["steps"] = episodes["total_steps"]
+    settings = [c for c in ("seed", "termination_reg") if c in agents.columns and c not in episodes.columns]
+    if settings:
+        episodes = episodes.merge(agents[["agent", *settings]], on="agent", how="left", validate="many_to_one")
+    return episodes
+
+
 def run_conditions(
     conditions: Sequence[Condition],
     out_dir: str | Path,
@@ -187,7 +202,7 @@ def run_conditions(
             list(condition.configs), out_dir / condition.name, checkpoint_every=checkpoint_every, progress=progress
         )
         agents.append(_labelled(run.agents, condition))
-        episodes.append(_labelled(run.episodes, condition))
+        episodes.append(_labelled(_with_agent_settings(run.episodes, run.agents), condition))
         if on_condition is not None:
             on_condition(condition, run)
     return pd.concat(agents, ignore_index=True), pd.concat(episodes, ignore_index=True)

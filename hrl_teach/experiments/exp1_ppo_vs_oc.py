@@ -56,15 +56,17 @@ def conditions(scale: Scale) -> list[Condition]:
     for maze in scale.mazes:
         oc = [preset("paper", maze=maze, seed=s, step_cap=scale.step_cap) for s in scale.seeds]
         ppo = [PPOConfig(maze=maze, seed=s, step_cap=scale.step_cap) for s in scale.seeds]
-        out.append(Condition(f"oc-{maze}", oc, {"agent": "OC", "maze": maze, "size": ""}))
-        out.append(Condition(f"ppo-{maze}", ppo, {"agent": "PPO", "maze": maze, "size": "V4"}))
+        out.append(Condition(f"oc-{maze}", oc, {"algorithm": "OC", "maze": maze, "size": ""}))
+        out.append(Condition(f"ppo-{maze}", ppo, {"algorithm": "PPO", "maze": maze, "size": "V4"}))
     if scale.model_sizes:
         for size in ("V1", "V2", "V3"):
             ppo = [
                 PPOConfig(maze="four_rooms", seed=s, step_cap=scale.step_cap, hidden=MODEL_SIZES[size])
                 for s in scale.seeds
             ]
-            out.append(Condition(f"ppo_{size}-four_rooms", ppo, {"agent": "PPO", "maze": "four_rooms", "size": size}))
+            out.append(
+                Condition(f"ppo_{size}-four_rooms", ppo, {"algorithm": "PPO", "maze": "four_rooms", "size": size})
+            )
     return out
 
 
@@ -74,7 +76,7 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
     main = agents[agents["size"].isin(["", "V4"])]
     for maze, mine in main.groupby("maze", sort=False):
         paper = PAPER[PAPER.maze == maze].iloc[0]
-        ppo, oc = mine[mine.agent == "PPO"], mine[mine.agent == "OC"]
+        ppo, oc = mine[mine.algorithm == "PPO"], mine[mine.algorithm == "OC"]
         converged = pd.concat([ppo["converged"], oc["converged"]])
         rows.append(
             unless_all_capped(
@@ -108,10 +110,10 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
 def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
     """The paper's table beside ours: per maze and agent, mean convergence time and mean shortest path."""
     rows = []
-    for (maze, agent, size), mine in agents.groupby(["maze", "agent", "size"], sort=False):
+    for (maze, algorithm, size), mine in agents.groupby(["maze", "algorithm", "size"], sort=False):
         if size in ("", "V4"):
             paper = PAPER[PAPER.maze == maze].iloc[0]
-            key = "ppo" if agent == "PPO" else "oc"
+            key = "ppo" if algorithm == "PPO" else "oc"
             paper_conv, paper_path = paper[f"{key}_convergence"], paper[f"{key}_path"]
         else:
             paper_conv = PAPER_MODEL_SIZES.set_index("size").loc[size, "convergence"]
@@ -119,7 +121,7 @@ def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
         rows.append(
             {
                 "maze": maze,
-                "agent": agent if size in ("", "V4") else f"{agent} {size}",
+                "algorithm": algorithm if size in ("", "V4") else f"{algorithm} {size}",
                 "seeds": len(mine),
                 "converged": int(mine["converged"].sum()),
                 "convergence (ours)": float(mine["convergence_steps"].mean()),

@@ -41,6 +41,9 @@ def plot_learning_curves(
 ) -> Axes:
     """Episode length against environment steps, one line per agent: the running median over ``window`` episodes.
 
+    Agents sharing a ``label`` value (say the five seeds of one ξ) are drawn in one colour
+    with one legend entry, each still its own line.
+
     ``episodes``: ``OptionCriticResults.episodes`` or ``PPOResult.episodes`` (or the
     ``episodes.csv`` of a run folder). ``label``: the column naming the lines (``agent``,
     ``seed``, or any column merged in, such as ``termination_reg``; string values are used
@@ -59,17 +62,24 @@ def plot_learning_curves(
     steps = _step_column(episodes)
     if ax is None:
         _, ax = plt.subplots(figsize=(7.0, 4.0))
-    for key, group in episodes.groupby(label, sort=True):
-        smooth = group["length"].rolling(window, min_periods=1).median()
+    # One line per agent (an agent is its condition and its index in the batch); agents that share
+    # a label value (the seeds of one ξ, of one variant) share a colour and one legend entry.
+    identity = [c for c in ("condition", "agent") if c in episodes.columns and c != label]
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (key, group) in enumerate(episodes.groupby(label, sort=True)):
         name = key if isinstance(key, str) else f"{label} {key}"
-        ax.plot(group[steps].to_numpy(), smooth.to_numpy(), label=name, **line_kwargs)
+        runs = group.groupby(identity, sort=False) if identity else [(None, group)]
+        for j, (_, run) in enumerate(runs):
+            smooth = run["length"].rolling(window, min_periods=1).median()
+            kwargs = {"color": colours[i % len(colours)], **line_kwargs}
+            ax.plot(run[steps].to_numpy(), smooth.to_numpy(), label=name if j == 0 else "_nolegend_", **kwargs)
     if threshold is not None:
         ax.axhline(threshold, color="0.4", linestyle="--", linewidth=1.0, label=f"{threshold:g} steps")
     ax.set_yscale("log")
     ax.set_xlabel("environment steps")
     ax.set_ylabel(f"episode length (median of {window})")
     ax.grid(True, which="both", alpha=0.3)
-    if len(ax.get_lines()) <= 12:
+    if episodes[label].nunique() <= 12:
         ax.legend(fontsize=8)
     finite = episodes["length"].to_numpy()
     if len(finite):
@@ -107,9 +117,15 @@ def _spread(n: int, width: float) -> np.ndarray:
 
 
 def _group_name(key: Any, by: Sequence[str]) -> str:
+    """A tick label: string values as they are, numbers after their column's name (``termination_reg 0.05``)."""
     parts = key if isinstance(key, tuple) else (key,)
-    return " / ".join(str(p) if isinstance(p, str) else f"{name} {p:g}" if isinstance(p, float) else f"{name} {p}"
-                      for name, p in zip(by, parts, strict=True))  # fmt: skip
+    words = []
+    for name, part in zip(by, parts, strict=True):
+        if isinstance(part, str):
+            words.append(part)
+        else:
+            words.append(f"{name} {part:g}" if isinstance(part, float) else f"{name} {part}")
+    return " / ".join(words)
 
 
 def plot_convergence(
@@ -128,7 +144,8 @@ def plot_convergence(
     order of their first row. ``column``: the metric, ``convergence_steps`` by default;
     ``best_length`` (the shortest path) and ``mean_option_length`` work the same way.
     Non-finite values (an agent that never reached the goal has best length ∞) are dropped
-    and the tick label says how many seeds are left (``n = 2 of 3``).
+    and the tick label says how many seeds are left (``n = 2 of 3``); a group with none left
+    has no bar.
 
     The whisker is the ``confidence`` interval of the mean, x̄ ± t·s/√n
     (:func:`hrl_teach.stats.mean_ci`); a group with fewer than two finite values has none.
