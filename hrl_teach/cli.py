@@ -310,10 +310,15 @@ def _readable_number(value: float) -> str:
 def _cmd_experiment(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    import matplotlib
     import pandas as pd
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
 
     from hrl_teach.experiments.base import Scale, default_scale, results_root
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+    from hrl_teach.experiments.plots import plot_experiment
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
     try:
@@ -348,12 +353,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             except FileExistsError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return 2
+            figure = plot_experiment(result)
+            figure.savefig(folder / "summary.png", dpi=110, bbox_inches="tight")
+            plt.close(figure)
             print(result.paper_table.to_string(index=False))
             for row in result.claims.itertuples(index=False):
                 print(
                     f"  {_verdict_mark(row.verdict)} {row.claim} — {row.metric}: ours {row.ours}, "
                     f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.verdict}"
                 )
+            print(f"  (tables, claims and summary.png in {folder})")
     return 0
 
 

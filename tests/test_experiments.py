@@ -186,6 +186,22 @@ def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):
     claim_lines = [line for line in out.splitlines() if line[:4] in ("  ✓ ", "  ~ ", "  ? ", "  ✗ ")]
     assert len(claim_lines) == 3 and all(line.startswith("  ? ") for line in claim_lines)  # one seed: inconclusive
     assert "inconclusive" in claim_lines[0]
+    assert (tmp_path / "exp4_termination_sweep-paper-custom" / "summary.png").stat().st_size > 10_000
     assert main([*args, "--fresh"]) == 0
     assert main(["experiment", "4", "--seeds", "-1", "--out", str(tmp_path)]) == 2
     assert "seeds must be one or more integers ≥ 0" in capsys.readouterr().err
+
+
+def test_summary_figure_has_a_panel_per_metric_and_refuses_other_results(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from hrl_teach.experiments.plots import plot_experiment
+
+    result = exp2.run(TINY, tmp_path, progress=False)
+    figure = plot_experiment(result)
+    labels = [ax.get_ylabel() for ax in figure.axes]
+    assert labels == ["convergence time (steps)", "shortest path (steps)", "average option length (steps)"]
+    result.name = "my_experiment"
+    with pytest.raises(ValueError, match="not one of the paper's experiments"):
+        plot_experiment(result)
