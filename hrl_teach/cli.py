@@ -319,6 +319,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from hrl_teach.experiments.base import Scale, default_scale, results_root
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
     from hrl_teach.experiments.plots import plot_experiment
+    from hrl_teach.figures import default_figures_dir
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
     try:
@@ -355,6 +356,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
                 return 2
             figure = plot_experiment(result)
             figure.savefig(folder / "summary.png", dpi=110, bbox_inches="tight")
+            if scale.name == "paper" and not args.out:  # the paper's scale: also the checkout's figures/
+                figure.savefig(default_figures_dir() / f"{module.NAME}.png", dpi=110, bbox_inches="tight")
             plt.close(figure)
             print(result.paper_table.to_string(index=False))
             for row in result.claims.itertuples(index=False):
