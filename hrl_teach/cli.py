@@ -316,7 +316,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hrl_teach.experiments.base import Scale, default_scale, results_root
+    from hrl_teach.experiments.base import Scale, default_results_dir, default_scale
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
     from hrl_teach.experiments.plots import plot_experiment
     from hrl_teach.figures import default_figures_dir
@@ -337,11 +337,10 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    root = Path(args.out) if args.out else results_root()
     with pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", _readable_number):
         for number in numbers:
             module = get_experiment(number)
-            folder = root / f"{module.NAME}-{scale.name}"
+            folder = default_results_dir(module.NAME, scale, args.out)
             if args.fresh and folder.exists():
                 shutil.rmtree(folder)
             print(

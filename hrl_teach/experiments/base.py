@@ -110,9 +110,9 @@ def results_root() -> Path:
     return _CHECKOUT / "results" if (_CHECKOUT / "pyproject.toml").exists() else Path.cwd() / "results"
 
 
-def default_results_dir(experiment: str, scale: Scale) -> Path:
-    """``<results_root()>/<experiment>-<scale name>``."""
-    return results_root() / f"{experiment}-{scale.name}"
+def default_results_dir(experiment: str, scale: Scale, root: str | Path | None = None) -> Path:
+    """``<root>/<experiment>-<scale name>``; ``root`` defaults to :func:`results_root`."""
+    return (results_root() if root is None else Path(root)) / f"{experiment}-{scale.name}"
 
 
 @dataclass(frozen=True)
@@ -120,11 +120,11 @@ class Condition:
     """One batch of agents trained in lockstep, and the labels its rows carry in the tables."""
 
     name: str
-    """Folder name and row label, e.g. ``ppo-four_rooms`` or ``xi-0.05``."""
+    """Folder name and row label, e.g. ``ppo-four_rooms`` or ``hand_set-four_rooms``."""
     configs: tuple[Any, ...]
     """All :class:`~hrl_teach.deep.OptionCriticConfig` or all :class:`~hrl_teach.deep.PPOConfig`."""
     labels: dict[str, Any] = field(default_factory=dict)
-    """Columns added to every row of this condition (``agent="PPO"``, ``maze=...``, ``xi=...``)."""
+    """Columns added to every row of this condition (``algorithm="PPO"``, ``variant=...``, ``maze=...``)."""
 
     def __post_init__(self) -> None:
         if not self.name or "/" in self.name or self.name.startswith("."):
@@ -184,12 +184,10 @@ def run_conditions(
     *,
     progress: bool = True,
     checkpoint_every: int = 50_000,
-    on_condition: Callable[[Condition, Any], None] | None = None,
 ) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Train every condition into ``out_dir/<name>`` (resuming any that were interrupted).
 
     Returns ``(agents, episodes)``: every condition's rows, each labelled with its condition.
-    ``on_condition(condition, run)`` is called after each (for a progress line).
     """
     names = [c.name for c in conditions]
     if len(set(names)) != len(names):
@@ -203,8 +201,6 @@ def run_conditions(
         )
         agents.append(_labelled(run.agents, condition))
         episodes.append(_labelled(_with_agent_settings(run.episodes, run.agents), condition))
-        if on_condition is not None:
-            on_condition(condition, run)
     return pd.concat(agents, ignore_index=True), pd.concat(episodes, ignore_index=True)
 
 
