@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from hrl_teach.errors import UserError
+
 from hrl_teach.envs import kernels
 
 __all__ = [
@@ -38,11 +40,12 @@ __all__ = [
     "RobotGeometry",
     "get_maze",
     "load_maze",
+    "resolve_maze",
     "save_maze",
 ]
 
 
-class MazeError(ValueError):
+class MazeError(UserError):
     """A maze definition that cannot be used; the message names the field and the fix."""
 
 
@@ -470,6 +473,16 @@ def load_maze(path: str | Path) -> Maze:
     except json.JSONDecodeError as exc:
         raise MazeError(f"maze file {str(path)!r} is not valid JSON: {exc}") from None
     return Maze.from_dict(data)
+
+
+def resolve_maze(spec: str | Path | Maze) -> Maze:
+    """A maze from a name of :data:`MAZE_NAMES`, a path to a ``.json`` file, or a :class:`Maze` itself."""
+    if isinstance(spec, Maze):
+        return spec
+    text = str(spec)
+    if text.endswith(".json"):
+        return load_maze(text)
+    return get_maze(text)
 
 
 def save_maze(maze: Maze, path: str | Path) -> Path:
