@@ -14,7 +14,9 @@ from gymnasium.vector import AutoresetMode
 import hrl_teach
 from hrl_teach.envs import kernels
 from hrl_teach.envs.continuous import ContinuousMaze, ContinuousMazeVectorEnv, parse_observation
+from hrl_teach.envs.mazes import get_maze, save_maze
 from hrl_teach.envs.rewards import RewardSpec
+from hrl_teach.errors import UserError
 
 E, NE, N, NW, W, SW, S, SE = range(8)
 
@@ -457,3 +459,84 @@ def test_set_state_refuses_a_state_of_another_env():
         lidar.set_state(single.get_state())
     after = lidar.get_state()  # nothing was changed by the refused call
     np.testing.assert_array_equal(after["robots"]["positions"], before["robots"]["positions"])
+
+
+# ---------------------------------------------------------------------------- arguments a newcomer might give
+@pytest.mark.parametrize(
+    ("radius", "message"),
+    [
+        (1e200, r"place_cell_radius 1e\+200 m exceeds the diagonal of the arena of maze 'four_rooms' \(14.1 m\)"),
+        (0, "place_cell_radius must be a positive, finite number of metres"),
+        (-0.4, "place_cell_radius must be a positive, finite number of metres"),
+        (float("nan"), "place_cell_radius must be a positive, finite number of metres"),
+        (float("inf"), "place_cell_radius must be a positive, finite number of metres"),
+        ("0.4", "place_cell_radius must be a positive, finite number of metres"),
+    ],
+)
+def test_place_cell_radius_must_be_a_usable_width(radius, message):
+    with pytest.raises(UserError, match=message):
+        ContinuousMaze("four_rooms", place_cell_radius=radius)
+    with pytest.raises(UserError, match=message):
+        ContinuousMazeVectorEnv(2, "four_rooms", place_cell_radius=radius)
+
+
+def test_numpy_and_largest_place_cell_radii_work():
+    env = ContinuousMaze("one_room_large_obstacle", place_cell_radius=np.float32(0.4))
+    np.testing.assert_allclose(env.reset(seed=0)[0], direct_place_cells(-2.5, -2.5, env.maze), rtol=1e-5, atol=1e-7)
+    wide = ContinuousMaze("one_room_large_obstacle", place_cell_radius=math.hypot(6, 6)).reset(seed=0)[0]
+    assert np.all(np.isfinite(wide)) and wide.max() > wide.min()  # still tells positions apart
+
+
+def test_place_cell_grid_is_bounded_by_memory():
+    with pytest.raises(UserError, match=r"place_cells_per_side 100000 means 10,000,000,000 place cells, 37.3 GiB"):
+        ContinuousMaze("four_rooms", place_cells_per_side=100_000)
+    with pytest.raises(
+        UserError,
+        match=r"100,000,000 robots × 1,024-dimensional observations need 762.9 GiB of buffers \(at most 8 GiB\)",
+    ):
+        ContinuousMazeVectorEnv(100_000_000, "four_rooms")
+
+
+@pytest.mark.parametrize(
+    ("seed", "message"),
+    [
+        ([1, 2, 3], r"a list of 3 seeds for 4 robots; give one seed, or a list of exactly 4"),
+        ([], r"a list of 0 seeds for 4 robots"),
+        ([0, 1, 2, -3], r"a reset seed must be None or an integer ≥ 0, got -3"),
+        ([None, 1, 2, 3], "seeded by the first entry; it is None"),
+        (-1, r"a reset seed must be None or an integer ≥ 0, got -1"),
+        (1.5, r"a reset seed must be None or an integer ≥ 0, got 1.5"),
+    ],
+)
+def test_vector_reset_seed_of_the_wrong_length_or_kind_is_refused(seed, message):
+    env = ContinuousMazeVectorEnv(4, "one_room_small_obstacles")
+    with pytest.raises(UserError, match=message):
+        env.reset(seed=seed)
+
+
+def test_vector_reset_with_one_seed_per_robot_equals_its_first_seed():
+    a = ContinuousMazeVectorEnv(3, "one_room_small_obstacles")
+    b = ContinuousMazeVectorEnv(3, "one_room_small_obstacles")
+    a.reset(seed=[7, 8, 9])
+    b.reset(seed=7)
+    assert a.np_random.integers(1 << 30) == b.np_random.integers(1 << 30)
+
+
+def test_vector_reset_start_of_the_wrong_shape_is_named():
+    env = ContinuousMazeVectorEnv(4, "one_room_small_obstacles")
+    with pytest.raises(UserError, match=r"reset option 'start' must be \(x, y\) for every robot or an array of shape"):
+        env.reset(options={"start": [1.0, 2.0, 3.0]})
+    with pytest.raises(UserError, match="reset option 'heading' must be a number of radians for every robot"):
+        env.reset(options={"heading": "north"})
+
+
+def test_a_json_maze_path_works_wherever_a_name_does(tmp_path):
+    path = save_maze(get_maze("one_room_large_obstacle"), tmp_path / "large.json")
+    for spec in (path, str(path)):
+        env = ContinuousMazeVectorEnv(2, spec)
+        assert env.maze == get_maze("one_room_large_obstacle")
+        np.testing.assert_array_equal(
+            env.reset(seed=0)[0], ContinuousMazeVectorEnv(2, "one_room_large_obstacle").reset(seed=0)[0]
+        )
+    with pytest.raises(UserError, match="does not exist"):
+        ContinuousMaze(tmp_path / "missing.json")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from hrl_teach.envs.mazes import MAZE_NAMES, Maze, MazeError, get_maze, load_maze, save_maze
+from hrl_teach.envs.mazes import MAZE_NAMES, Maze, MazeError, get_maze, load_maze, resolve_maze, save_maze
 
 
 def simple(**overrides):
@@ -156,3 +156,75 @@ def test_shortest_path_of_an_unreachable_goal_is_an_error():
     maze = simple(walls=[[0, -3, 0, 3]], check_reachable=False)
     with pytest.raises(MazeError, match="cannot be reached"):
         maze.shortest_path()
+
+
+# ---------------------------------------------------------------------------- files a newcomer might give
+def write_maze(tmp_path, **overrides):
+    data = {"walls": [], "start": [-2.5, -2.5], "goal": [2.5, 2.5], **overrides}
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        (dict(goal_radius=int("9" * 401)), "goal_radius must be a finite number, got a 401-digit number"),
+        (dict(start_heading=-int("9" * 401)), "start_heading must be a finite number, got a 401-digit number"),
+        (dict(start=[int("9" * 401), 0]), "start must be a pair of numbers"),
+        (dict(walls=[[0, 0, int("9" * 401), 0]]), "walls must be a list of .x1, y1, x2, y2. rows of numbers"),
+        (dict(arena=[-(10**401), 3, -3, 3]), "arena must be four finite numbers"),
+        (dict(arena=[-1e6, 1e6, -1e6, 1e6]), r"the arena is 2,000,000 × 2,000,000 m; its sides must be at most 40 m"),
+        (dict(place_cells_per_side=int("9" * 401)), "place_cells_per_side a 401-digit number means about 10.801 place"),
+        (dict(place_cells_per_side=100_000), r"10,000,000,000 place cells, 37.3 GiB .* at most 256 a side"),
+        (dict(description=["a", "list"]), "description must be a string"),
+    ],
+)
+def test_out_of_range_numbers_in_a_file_are_maze_errors(tmp_path, overrides, message):
+    with pytest.raises(MazeError, match=message) as error:
+        load_maze(write_maze(tmp_path, **overrides))
+    assert "\n" not in str(error.value) and len(str(error.value)) < 300
+
+
+def test_the_largest_allowed_mazes_are_accepted():
+    assert simple(arena=(-20, 20, -20, 20), check_reachable=False).size == (40.0, 40.0)
+    with pytest.raises(MazeError, match=r"the arena is 40.2 × 6 m; its sides must be at most 40 m"):
+        simple(arena=(-20.2, 20, -3, 3), check_reachable=False)
+    assert simple(place_cells_per_side=256).place_cells_per_side == 256
+    with pytest.raises(MazeError, match="place_cells_per_side 257 means 66,049 place cells"):
+        simple(place_cells_per_side=257)
+
+
+def test_files_that_are_not_mazes_are_named_with_the_fix(tmp_path):
+    binary = tmp_path / "binary.json"
+    binary.write_bytes(bytes(range(256)) * 4)
+    with pytest.raises(MazeError, match=r"'.*binary.json' is not a text file \(byte 128 is not UTF-8\)"):
+        load_maze(binary)
+    nested = tmp_path / "nested.json"
+    nested.write_text("[" * 100_000 + "]" * 100_000)
+    with pytest.raises(MazeError, match="nested too deeply to be a maze"):
+        load_maze(nested)
+    folder = tmp_path / "folder.json"
+    folder.mkdir()
+    with pytest.raises(MazeError, match="is a folder; give the path of a .json maze file"):
+        load_maze(folder)
+    huge_digits = tmp_path / "digits.json"
+    huge_digits.write_text('{"walls": [], "start": [0, 0], "goal": [' + "1" * 5000 + ", 0]}")
+    with pytest.raises(MazeError, match="holds a number JSON cannot read"):
+        load_maze(huge_digits)
+    big = tmp_path / "big.json"
+    with big.open("wb") as f:
+        f.truncate(11 * 2**20)
+    with pytest.raises(MazeError, match=r"is 11 MiB; a maze file is at most 10 MiB"):
+        load_maze(big)
+    not_a_dict = tmp_path / "list.json"
+    not_a_dict.write_text("[1, 2]")
+    with pytest.raises(MazeError, match="must be a JSON object"):
+        load_maze(not_a_dict)
+
+
+def test_resolve_maze_takes_a_name_a_json_path_or_a_maze(tmp_path):
+    path = save_maze(get_maze("four_rooms"), tmp_path / "rooms.json")
+    assert resolve_maze(str(path)) == resolve_maze(path) == resolve_maze("four_rooms") == get_maze("four_rooms")
+    maze = simple()
+    assert resolve_maze(maze) is maze

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from os import PathLike
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -20,14 +21,37 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from hrl_teach.envs import kernels
-from hrl_teach.envs.mazes import ROBOT, Maze, RobotGeometry, get_maze
+from hrl_teach.envs.mazes import ROBOT, Maze, RobotGeometry, check_place_cells_per_side, resolve_maze
 from hrl_teach.envs.rewards import RewardSpec, resolve_reward
+from hrl_teach.errors import UserError
 
 __all__ = ["OBSERVATION_PARTS", "ContinuousMaze", "ContinuousMazeVectorEnv", "parse_observation"]
 
 #: The parts an observation can be made of, in any combination (spec §3).
 OBSERVATION_PARTS = ("place_cells", "xy", "lidar")
 _N_ACTIONS = 8
+
+
+_MAX_LIDAR_RAYS = 100_000
+
+
+def _is_real(value: Any) -> bool:
+    return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
+
+
+def _check_place_cell_radius(radius: Any, maze: Maze) -> float:
+    """``r`` of spec §3: positive, finite, and at most the arena's diagonal (wider cells all fire alike)."""
+    if not _is_real(radius) or not 0 < radius < math.inf:
+        raise UserError(
+            f"place_cell_radius must be a positive, finite number of metres (the paper's is 0.4), got {radius!r}"
+        )
+    diagonal = math.hypot(*maze.size)
+    if radius > diagonal:
+        raise UserError(
+            f"place_cell_radius {radius:g} m exceeds the diagonal of the arena of maze {maze.name!r} "
+            f"({diagonal:.3g} m), so every place cell would fire alike; give at most that (the paper's is 0.4)"
+        )
+    return float(radius)
 
 
 def parse_observation(observation: str | Sequence[str]) -> tuple[str, ...]:
@@ -37,18 +61,18 @@ def parse_observation(observation: str | Sequence[str]) -> tuple[str, ...]:
     elif isinstance(observation, Sequence) and all(isinstance(p, str) for p in observation):
         parts = tuple(observation)
     else:
-        raise ValueError(
+        raise UserError(
             f"observation must be a string like 'place_cells' or 'place_cells+lidar', or a sequence of part names; "
             f"got {observation!r}"
         )
     unknown = [p for p in parts if p not in OBSERVATION_PARTS]
     if not parts or unknown:
-        raise ValueError(
+        raise UserError(
             f"unknown observation part(s) {unknown or [observation]}; "
             f"choose from {list(OBSERVATION_PARTS)}, joined with '+' for combinations"
         )
     if len(set(parts)) != len(parts):
-        raise ValueError(f"observation lists a part twice: {parts}")
+        raise UserError(f"observation lists a part twice: {parts}")
     return parts
 
 
@@ -78,10 +102,10 @@ class _World:
         lidar_range: float,
         robot: RobotGeometry | None,
     ) -> _World:
-        if isinstance(maze, str):
-            maze = get_maze(maze)
+        if isinstance(maze, (str, PathLike)):
+            maze = resolve_maze(maze)  # a name, or the path of a .json maze file
         elif not isinstance(maze, Maze):
-            raise TypeError(f"maze must be a maze name or a Maze, got {type(maze).__name__}")
+            raise TypeError(f"maze must be a maze name, a .json path or a Maze, got {type(maze).__name__}")
         robot = ROBOT if robot is None else robot
         if not isinstance(robot, RobotGeometry):
             raise TypeError(f"robot must be a RobotGeometry, got {type(robot).__name__}")
@@ -90,18 +114,20 @@ class _World:
         if max_episode_steps is not None and (
             isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer))
         ):
-            raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
+            raise UserError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
         if max_episode_steps is not None and max_episode_steps < 1:
-            raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
-        if not (isinstance(place_cell_radius, (int, float)) and 0 < place_cell_radius < math.inf):
-            raise ValueError(f"place_cell_radius must be a positive number of metres, got {place_cell_radius!r}")
+            raise UserError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}")
+        place_cell_radius = _check_place_cell_radius(place_cell_radius, maze)
         n_side = maze.place_cells_per_side if place_cells_per_side is None else place_cells_per_side
-        if isinstance(n_side, bool) or not isinstance(n_side, (int, np.integer)) or n_side < 2:
-            raise ValueError(f"place_cells_per_side must be an integer ≥ 2, got {n_side!r}")
+        n_side = check_place_cells_per_side(n_side)
         if isinstance(lidar_rays, bool) or not isinstance(lidar_rays, (int, np.integer)) or lidar_rays < 1:
-            raise ValueError(f"lidar_rays must be a positive integer, got {lidar_rays!r}")
-        if not (isinstance(lidar_range, (int, float)) and 0 < lidar_range < math.inf):
-            raise ValueError(f"lidar_range must be a positive number of metres, got {lidar_range!r}")
+            raise UserError(f"lidar_rays must be a positive integer, got {lidar_rays!r}")
+        if lidar_rays > _MAX_LIDAR_RAYS:
+            raise UserError(
+                f"lidar_rays must be at most {_MAX_LIDAR_RAYS:,} (the real robot had 800), got {lidar_rays:,}"
+            )
+        if not (_is_real(lidar_range) and 0 < lidar_range < math.inf):
+            raise UserError(f"lidar_range must be a positive, finite number of metres, got {lidar_range!r}")
 
         x_min, x_max, y_min, y_max = maze.arena
         pc_xs = np.linspace(x_min, x_max, int(n_side))
@@ -182,22 +208,22 @@ class _World:
         except (TypeError, ValueError):
             xy = None
         if xy is None or xy.shape != (2,) or not np.all(np.isfinite(xy)):
-            raise ValueError(f"reset option 'start' must be a pair of finite numbers (x, y) in metres, got {start!r}")
+            raise UserError(f"reset option 'start' must be a pair of finite numbers (x, y) in metres, got {start!r}")
         x, y = float(xy[0]), float(xy[1])
         if not self.maze.is_free(x, y):
-            raise ValueError(
+            raise UserError(
                 f"reset option 'start' {(x, y)} is not a free point of maze {self.maze.name!r} "
                 f"(arena {self.maze.arena}; it must lie strictly inside and touch no wall)"
             )
         if math.dist((x, y), self.maze.goal) < self.maze.goal_radius:
-            raise ValueError(
+            raise UserError(
                 f"reset option 'start' {(x, y)} is already within {self.maze.goal_radius} m of the goal "
                 f"{self.maze.goal}; start elsewhere"
             )
         if isinstance(heading, bool) or not isinstance(heading, (int, float, np.integer, np.floating)):
-            raise ValueError(f"reset option 'heading' must be a number of radians, got {heading!r}")
+            raise UserError(f"reset option 'heading' must be a number of radians, got {heading!r}")
         if not math.isfinite(heading):
-            raise ValueError(f"reset option 'heading' must be finite, got {heading!r}")
+            raise UserError(f"reset option 'heading' must be finite, got {heading!r}")
         return (x, y), float(heading)
 
 
@@ -222,23 +248,31 @@ def _validate_action(action: Any) -> int:
     if isinstance(action, np.ndarray) and action.ndim == 0:
         action = action[()]
     if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
-        raise ValueError(
+        raise UserError(
             f"action must be an integer in [0, {_N_ACTIONS}) (a compass heading), "
             f"got {type(action).__name__} {action!r}"
         )
     if not 0 <= action < _N_ACTIONS:
-        raise ValueError(f"action must be an integer in [0, {_N_ACTIONS}) (0 E, 1 NE, ..., 7 SE), got {action}")
+        raise UserError(f"action must be an integer in [0, {_N_ACTIONS}) (0 E, 1 NE, ..., 7 SE), got {action}")
     return int(action)
+
+
+def _check_one_seed(seed: Any) -> int | None:
+    if seed is None:
+        return None
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise UserError(f"a reset seed must be None or an integer ≥ 0, got {seed!r}")
+    return int(seed)
 
 
 def _check_reset_options(options: dict | None, allowed: set[str]) -> dict:
     if options is None:
         return {}
     if not isinstance(options, dict):
-        raise ValueError(f"reset options must be a dict, got {type(options).__name__}")
+        raise UserError(f"reset options must be a dict, got {type(options).__name__}")
     unknown = sorted(set(options) - allowed)
     if unknown:
-        raise ValueError(f"unknown reset option(s) {unknown}; allowed options are {sorted(allowed)}")
+        raise UserError(f"unknown reset option(s) {unknown}; allowed options are {sorted(allowed)}")
     return options
 
 
@@ -261,14 +295,14 @@ def _snapshot(env: Any, world: _World, state: kernels.RobotState, out: kernels.S
 def _restore(env: Any, world: _World, state: kernels.RobotState, out: kernels.StepOutput, saved: Any) -> None:
     """Copy a :func:`_snapshot` back in place, after checking it belongs to an env of this shape."""
     if not isinstance(saved, dict) or saved.get("format") != _STATE_FORMAT:
-        raise ValueError(
+        raise UserError(
             "set_state expects the dict returned by get_state() "
             f"(format {_STATE_FORMAT!r}); got {type(saved).__name__}"
             + (f" with format {saved.get('format')!r}" if isinstance(saved, dict) else "")
         )
     n = int(state.positions.shape[0])
     if saved["maze"] != world.maze.name or saved["num_envs"] != n:
-        raise ValueError(
+        raise UserError(
             f"this state is of {saved['num_envs']} robot(s) in maze {saved['maze']!r}; "
             f"this env has {n} in {world.maze.name!r}: restore it into an env built the same way"
         )
@@ -279,7 +313,7 @@ def _restore(env: Any, world: _World, state: kernels.RobotState, out: kernels.St
     ]
     for have, new, what in pairs:  # check everything before changing anything
         if new.shape != have.shape:
-            raise ValueError(
+            raise UserError(
                 f"{what} has shape {new.shape}, this env's has {have.shape} "
                 "(was it saved from an env with other observation settings?)"
             )
@@ -287,6 +321,20 @@ def _restore(env: Any, world: _World, state: kernels.RobotState, out: kernels.St
         np.copyto(have, new, casting="same_kind")
     if saved["np_random"] is not None:
         env.np_random.bit_generator.state = saved["np_random"]
+
+
+#: The most memory the observation buffers of one env may take (they are allocated at construction).
+_MAX_BUFFER_BYTES = 8 * 2**30
+
+
+def _check_buffer_size(num_envs: int, dim: int) -> None:
+    """Refuse an env whose two float32 observation buffers (``obs``, ``final_obs``) exceed :data:`_MAX_BUFFER_BYTES`."""
+    need = 2 * 4 * num_envs * dim
+    if need > _MAX_BUFFER_BYTES:
+        raise UserError(
+            f"{num_envs:,} robots × {dim:,}-dimensional observations need {need / 2**30:,.1f} GiB of buffers "
+            f"(at most {_MAX_BUFFER_BYTES // 2**30} GiB): use fewer robots or a smaller observation"
+        )
 
 
 class _WorldProperties:
@@ -369,7 +417,7 @@ class ContinuousMaze(_WorldProperties, gym.Env):
             robot,
         )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+            raise UserError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
         self.observation_space = self._world.observation_space
         self.action_space = spaces.Discrete(_N_ACTIONS)
@@ -391,7 +439,7 @@ class ContinuousMaze(_WorldProperties, gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         """Start an episode; ``options={"start": (x, y), "heading": radians}`` overrides the start pose."""
-        super().reset(seed=seed)
+        super().reset(seed=_check_one_seed(seed))
         options = _check_reset_options(options, {"start", "heading"})
         start = options.get("start", self.maze.start)
         heading = options.get("heading", self.maze.start_heading)
@@ -500,15 +548,15 @@ class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
         render_mode: str | None = None,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+            raise UserError(f"num_envs must be a positive integer, got {num_envs!r}")
         try:
             autoreset_mode = AutoresetMode(autoreset_mode)
         except ValueError:
-            raise ValueError(
+            raise UserError(
                 f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"
             ) from None
         if render_mode is not None and render_mode != "rgb_array":
-            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+            raise UserError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self._world = _World.build(
             maze,
             observation,
@@ -521,6 +569,7 @@ class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
             robot,
         )
         self.num_envs = int(num_envs)
+        _check_buffer_size(self.num_envs, self._world.observation_space.shape[0])
         self.render_mode = render_mode
         self.metadata = {"autoreset_mode": autoreset_mode, "render_modes": ["rgb_array"], "render_fps": 10}
         self.single_observation_space = self._world.observation_space
@@ -541,8 +590,7 @@ class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
     def reset(self, *, seed: int | Sequence[int] | None = None, options: dict | None = None):
         """Reset robots. ``options``: ``start`` ((x, y) for all or ``(num_envs, 2)``), ``heading``
         (a number or ``(num_envs,)``), ``reset_mask`` (``(num_envs,)`` bool: reset only these)."""
-        if isinstance(seed, Sequence):  # one seed per robot is accepted; the robots share one generator
-            seed = seed[0] if len(seed) else None
+        seed = self._check_seed(seed)
         if seed is not None:
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(seed)
         options = _check_reset_options(options, {"start", "heading", "reset_mask"})
@@ -550,14 +598,12 @@ class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
         if "reset_mask" in options:
             mask = np.asarray(options["reset_mask"])
             if mask.shape != (self.num_envs,) or mask.dtype != np.bool_:
-                raise ValueError(
+                raise UserError(
                     f"reset option 'reset_mask' must be a bool array of shape ({self.num_envs},), "
                     f"got {mask.dtype} {mask.shape}"
                 )
-        starts = np.broadcast_to(np.asarray(options.get("start", self.maze.start), dtype=float), (self.num_envs, 2))
-        headings = np.broadcast_to(
-            np.asarray(options.get("heading", self.maze.start_heading), dtype=float), (self.num_envs,)
-        )
+        starts = self._per_robot(options, "start", self.maze.start, (self.num_envs, 2), "(x, y)")
+        headings = self._per_robot(options, "heading", self.maze.start_heading, (self.num_envs,), "a number of radians")
         if "start" in options or "heading" in options:
             for i in np.flatnonzero(mask):
                 self._world.check_start(starts[i], float(headings[i]))
@@ -569,6 +615,34 @@ class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
         self._state.start_positions[mask] = self.maze.start
         self._state.start_headings[mask] = self.maze.start_heading
         return self._obs(), self._info()
+
+    @staticmethod
+    def _per_robot(options: dict, name: str, default: Any, shape: tuple[int, ...], one: str) -> np.ndarray:
+        """Reset option ``name`` broadcast to ``shape`` (one value for every robot, or one per robot)."""
+        try:
+            return np.broadcast_to(np.asarray(options.get(name, default), dtype=float), shape)
+        except (TypeError, ValueError, OverflowError):
+            raise UserError(
+                f"reset option {name!r} must be {one} for every robot or an array of shape {shape}, "
+                f"got {options[name]!r}"
+            ) from None
+
+    def _check_seed(self, seed: Any) -> int | None:
+        """``None``, a seed ≥ 0, or one per robot (the robots share one generator: the first seeds it)."""
+        if isinstance(seed, Sequence) and not isinstance(seed, str):
+            if len(seed) != self.num_envs:
+                raise UserError(
+                    f"reset(seed=...) got a list of {len(seed)} seeds for {self.num_envs} robots; "
+                    f"give one seed, or a list of exactly {self.num_envs}"
+                )
+            if any(s is not None for s in seed[1:]) and seed[0] is None:
+                raise UserError(
+                    "reset(seed=[...]): the robots share one generator, seeded by the first entry; it is None"
+                )
+            for s in seed:
+                _check_one_seed(s)
+            return seed[0] if len(seed) else None
+        return _check_one_seed(seed)
 
     def step(self, actions):
         actions = self._validate_actions(actions)
@@ -604,18 +678,18 @@ class ContinuousMazeVectorEnv(_WorldProperties, VectorEnv):
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`get_state` returned (from an env of the same maze, size and settings)."""
         if isinstance(state, dict) and "needs_reset" not in state:
-            raise ValueError("this state has no 'needs_reset': it was saved from a single ContinuousMaze env")
+            raise UserError("this state has no 'needs_reset': it was saved from a single ContinuousMaze env")
         _restore(self, self._world, self._state, self._out, state)
         self._needs_reset = np.array(state["needs_reset"], dtype=np.bool_)
 
     def _validate_actions(self, actions: Any) -> np.ndarray:
         arr = np.asarray(actions)
         if arr.shape != (self.num_envs,):
-            raise ValueError(f"actions must have shape ({self.num_envs},), one per robot; got shape {arr.shape}")
+            raise UserError(f"actions must have shape ({self.num_envs},), one per robot; got shape {arr.shape}")
         if arr.dtype == np.bool_ or not np.issubdtype(arr.dtype, np.integer):
-            raise ValueError(f"actions must be integers in [0, {_N_ACTIONS}), got dtype {arr.dtype}")
+            raise UserError(f"actions must be integers in [0, {_N_ACTIONS}), got dtype {arr.dtype}")
         if arr.size and (arr.min() < 0 or arr.max() >= _N_ACTIONS):
-            raise ValueError(
+            raise UserError(
                 f"actions must be integers in [0, {_N_ACTIONS}), got values from {arr.min()} to {arr.max()}"
             )
         return arr.astype(np.int64, copy=False)

@@ -28,16 +28,19 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from hrl_teach.envs import kernels
 from hrl_teach.errors import UserError
 
-from hrl_teach.envs import kernels
-
 __all__ = [
+    "MAX_ARENA_SIDE",
+    "MAX_MAZE_FILE_BYTES",
+    "MAX_PLACE_CELLS_PER_SIDE",
     "MAZE_NAMES",
     "ROBOT",
     "Maze",
     "MazeError",
     "RobotGeometry",
+    "check_place_cells_per_side",
     "get_maze",
     "load_maze",
     "resolve_maze",
@@ -68,11 +71,11 @@ class RobotGeometry:
         for name in ("step_length", "block_distance", "stop_distance"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
-                raise ValueError(f"robot {name} must be a positive number of metres, got {value!r}")
+                raise UserError(f"robot {name} must be a positive, finite number of metres, got {value!r}")
         for name in ("block_half_angle", "stop_half_angle"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.pi / 2):
-                raise ValueError(f"robot {name} must be in (0, π/2) radians, got {value!r}")
+                raise UserError(f"robot {name} must be in (0, π/2) radians, got {value!r}")
 
     @cached_property
     def motion(self) -> kernels.Motion:
@@ -91,25 +94,49 @@ ROBOT = RobotGeometry()
 
 _REACHABILITY_RESOLUTION = 0.05  # metres; positions closer than this are merged by the search
 
+#: The largest arena side, metres: the reachability search keeps a 5 cm grid over the arena
+#: (33 bytes a square: 21 MB at 40 m × 40 m, where an empty room's search takes seconds).
+MAX_ARENA_SIDE = 40.0
+#: The largest place-cell grid side: 256 × 256 = 65,536 cells, 256 KiB a float32 observation.
+MAX_PLACE_CELLS_PER_SIDE = 256
+#: The largest maze file read, bytes (the paper's mazes take under 2 kB).
+MAX_MAZE_FILE_BYTES = 10 * 2**20
+
+_NUMBER_ERRORS = (TypeError, ValueError, OverflowError)  # OverflowError: an integer too large for a float
+
 
 def _as_point(value: Any, field_name: str) -> tuple[float, float]:
     try:
         arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise MazeError(f"{field_name} must be a pair of numbers (x, y) in metres, got {value!r}") from None
+    except _NUMBER_ERRORS:
+        raise MazeError(f"{field_name} must be a pair of numbers (x, y) in metres, got {_short(value)}") from None
     if arr.shape != (2,):
-        raise MazeError(f"{field_name} must be a pair of numbers (x, y) in metres, got shape {arr.shape}: {value!r}")
+        raise MazeError(
+            f"{field_name} must be a pair of numbers (x, y) in metres, got shape {arr.shape}: {_short(value)}"
+        )
     if not np.all(np.isfinite(arr)):
-        raise MazeError(f"{field_name} must be finite, got {value!r}")
+        raise MazeError(f"{field_name} must be finite, got {_short(value)}")
     return float(arr[0]), float(arr[1])
 
 
 def _as_number(value: Any, field_name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise MazeError(f"{field_name} must be a number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
-        raise MazeError(f"{field_name} must be finite, got {value!r}")
-    return float(value)
+    try:
+        number = float(value)
+    except OverflowError:
+        number = math.inf
+    if not math.isfinite(number):
+        raise MazeError(f"{field_name} must be a finite number, got {_short(value)}")
+    return number
+
+
+def _short(value: Any, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters (a 401-digit number is not worth printing whole)."""
+    if isinstance(value, int) and abs(value) >= 10**limit:
+        return f"a {len(str(abs(value)))}-digit number"
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 @dataclass(frozen=True)
@@ -150,9 +177,18 @@ class Maze:
             raise MazeError(f"name must be a non-empty string, got {self.name!r}")
         arena = np.asarray(self.arena, dtype=float) if _is_numeric_seq(self.arena) else None
         if arena is None or arena.shape != (4,) or not np.all(np.isfinite(arena)):
-            raise MazeError(f"arena must be four finite numbers (x_min, x_max, y_min, y_max), got {self.arena!r}")
+            raise MazeError(
+                f"arena must be four finite numbers (x_min, x_max, y_min, y_max), got {_short(self.arena, 120)}"
+            )
         if not (arena[0] < arena[1] and arena[2] < arena[3]):
             raise MazeError(f"arena must satisfy x_min < x_max and y_min < y_max, got {tuple(arena)}")
+        width, height = arena[1] - arena[0], arena[3] - arena[2]
+        if max(width, height) > MAX_ARENA_SIDE:
+            raise MazeError(
+                f"the arena is {_metres(width)} × {_metres(height)} m; its sides must be at most {MAX_ARENA_SIDE:g} m "
+                f"(the reachability search keeps a {_REACHABILITY_RESOLUTION * 100:g} cm grid over it): "
+                "scale the maze down"
+            )
         object.__setattr__(self, "arena", tuple(float(v) for v in arena))
         object.__setattr__(self, "walls", self._validated_walls(self.walls))
         object.__setattr__(self, "start", _as_point(self.start, "start"))
@@ -162,9 +198,11 @@ class Maze:
         if self.goal_radius <= 0:
             raise MazeError(f"goal_radius must be positive (metres), got {self.goal_radius}")
         n_side = self.place_cells_per_side
-        if isinstance(n_side, bool) or not isinstance(n_side, (int, np.integer)) or n_side < 2:
-            raise MazeError(f"place_cells_per_side must be an integer ≥ 2, got {n_side!r}")
-        object.__setattr__(self, "place_cells_per_side", int(n_side))
+        object.__setattr__(self, "place_cells_per_side", check_place_cells_per_side(n_side, MazeError))
+        if not isinstance(self.description, str):
+            raise MazeError(
+                f"description must be a string (one line for humans), got {type(self.description).__name__}"
+            )
         self._check_free("start", self.start)
         self._check_free("goal", self.goal)
         if math.dist(self.start, self.goal) < self.goal_radius:
@@ -183,7 +221,7 @@ class Maze:
     def _validated_walls(self, walls: Any) -> np.ndarray:
         try:
             arr = np.array(walls, dtype=float)
-        except (TypeError, ValueError):
+        except _NUMBER_ERRORS:
             raise MazeError(
                 "walls must be a list of [x1, y1, x2, y2] rows of numbers (metres), "
                 f"got {type(walls).__name__} that does not convert to numbers"
@@ -350,9 +388,39 @@ class Maze:
 def _is_numeric_seq(value: Any) -> bool:
     try:
         np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
+    except _NUMBER_ERRORS:
         return False
     return True
+
+
+def check_place_cells_per_side(n_side: Any, error: type[Exception] = UserError) -> int:
+    """``n_side`` as an int in [2, :data:`MAX_PLACE_CELLS_PER_SIDE`], else ``error`` naming the memory it would take."""
+    if isinstance(n_side, bool) or not isinstance(n_side, (int, np.integer)) or n_side < 2:
+        raise error(f"place_cells_per_side must be an integer ≥ 2, got {_short(n_side)}")
+    if n_side > MAX_PLACE_CELLS_PER_SIDE:
+        cells, limit = int(n_side) ** 2, MAX_PLACE_CELLS_PER_SIDE**2
+        raise error(
+            f"place_cells_per_side {_short(int(n_side))} means {_count(cells)} place cells, {_bytes(4 * cells)} "
+            f"a float32 observation; at most {MAX_PLACE_CELLS_PER_SIDE} a side ({limit:,} cells, "
+            f"{_bytes(4 * limit)}): use fewer"
+        )
+    return int(n_side)
+
+
+def _metres(x: float) -> str:
+    return f"{x:,.0f}" if abs(x) >= 1000 else f"{x:g}"
+
+
+def _count(n: int) -> str:
+    return f"{n:,}" if n < 10**18 else f"about 10^{len(str(n)) - 1}"
+
+
+def _bytes(n: int) -> str:
+    """A byte count for humans: ``256 KiB``, ``37 GiB``."""
+    for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
+        if n >= size:
+            return f"{n / size:,.3g} {unit}" if n < 1000 * 2**40 else "more than 1,000 TiB"
+    return f"{n} bytes"
 
 
 @njit(cache=True)
@@ -464,14 +532,43 @@ def get_maze(name: str) -> Maze:
 
 
 def load_maze(path: str | Path) -> Maze:
-    """Read a maze from a JSON file in the format of this module's docstring."""
+    """Read a maze from a JSON file in the format of this module's docstring.
+
+    Every problem with the file (missing, a folder, unreadable, too large, not text, not
+    JSON, nested too deeply) is a :class:`MazeError` naming the file and the fix.
+    """
     path = Path(path)
+    where = f"maze file {str(path)!r}"
+    if path.is_dir():
+        raise MazeError(f"{where} is a folder; give the path of a .json maze file (hrl-teach mazes lists the names)")
     try:
-        data = json.loads(path.read_text())
+        size = path.stat().st_size
+        if size > MAX_MAZE_FILE_BYTES:
+            raise MazeError(
+                f"{where} is {_bytes(size)}; a maze file is at most {_bytes(MAX_MAZE_FILE_BYTES)}: "
+                "is it the right file?"
+            )
+        raw = path.read_bytes()
     except FileNotFoundError:
-        raise MazeError(f"maze file {str(path)!r} does not exist") from None
+        raise MazeError(f"{where} does not exist; check the path (hrl-teach mazes lists the built-in names)") from None
+    except OSError as exc:
+        raise MazeError(f"{where} cannot be read ({exc.strerror or exc}); check the path and its permissions") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise MazeError(
+            f"{where} is not a text file (byte {exc.start} is not UTF-8); give a maze written in JSON"
+        ) from None
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise MazeError(f"maze file {str(path)!r} is not valid JSON: {exc}") from None
+        raise MazeError(f"{where} is not valid JSON: {exc}; fix it (the format is in hrl_teach.envs.mazes)") from None
+    except RecursionError:
+        raise MazeError(f"{where} is nested too deeply to be a maze; a maze is one JSON object of lists") from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise MazeError(
+            f"{where} holds a number JSON cannot read ({str(exc).split(':')[0]}); give numbers of metres"
+        ) from None
     return Maze.from_dict(data)
 
 
