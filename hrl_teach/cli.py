@@ -170,18 +170,17 @@ def _cmd_figures(args: argparse.Namespace) -> int:
     mode = "fast mode (HRL_TEACH_FAST=1: fewer runs, claims may be inconclusive)" if args.fast else "full size"
     print(f"Classic tabular results, {mode}; figures in {outdir}\n")
     if "sutton1999" in groups:
-        from hrl_teach.tabular import sutton1999
+        from hrl_teach.experiments import classic_sutton1999
 
-        results = sutton1999.make_all_figures(outdir)
+        results = classic_sutton1999.make_all_figures(outdir)
     else:
         results = []
     if "bacon2017" in groups:
-        from hrl_teach.tabular import bacon2017
+        from hrl_teach.experiments import classic_bacon2017
 
-        results += [bacon2017.figure_goal_switch(outdir), bacon2017.figure_termination_maps(outdir)]
+        results += [classic_bacon2017.figure_goal_switch(outdir), classic_bacon2017.figure_termination_maps(outdir)]
     for result in results:
-        mark = "✓" if result.agrees else "?" if result.verdict.startswith("inconclusive") else "✗"
-        print(f"  {mark} {result.path.name} ({result.verdict})\n      {result.claim}")
+        print(f"  {result.verdict.symbol} {result.path.name} ({result.reason})\n      {result.claim}")
     return 0
 
 
@@ -294,15 +293,6 @@ def _cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _verdict_mark(verdict: str) -> str:
-    """✓ agrees with the paper, ~ same direction but not the same significance, ? inconclusive, ✗ differs."""
-    if verdict.startswith(("agrees", "significance agrees", "direction agrees (no paper p")):
-        return "✓"
-    if verdict.startswith(("inconclusive", "significant", "not significant")):
-        return "?"
-    return "~" if verdict == "direction agrees, significance differs" else "✗"
-
-
 def _readable_number(value: float) -> str:
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.4g}"
 
@@ -314,12 +304,10 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     import pandas as pd
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     from hrl_teach.experiments.base import Scale, default_results_dir, default_scale
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
-    from hrl_teach.experiments.plots import plot_experiment
-    from hrl_teach.figures import default_figures_dir
+    from hrl_teach.paths import default_figures_dir
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
     try:
@@ -353,16 +341,14 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             except FileExistsError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return 2
-            figure = plot_experiment(result)
-            figure.savefig(folder / "summary.png", dpi=110, bbox_inches="tight")
             if scale.name == "paper" and not args.out:  # the paper's scale: also the checkout's figures/
-                figure.savefig(default_figures_dir() / f"{module.NAME}.png", dpi=110, bbox_inches="tight")
-            plt.close(figure)
+                default_figures_dir().mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(result.path, default_figures_dir() / f"{module.NAME}.png")
             print(result.paper_table.to_string(index=False))
             for row in result.claims.itertuples(index=False):
                 print(
-                    f"  {_verdict_mark(row.verdict)} {row.claim} — {row.metric}: ours {row.ours}, "
-                    f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.verdict}"
+                    f"  {row.verdict.symbol} {row.claim} — {row.metric}: ours {row.ours}, "
+                    f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.reason}"
                 )
             print(f"  (tables, claims and summary.png in {folder})")
     return 0

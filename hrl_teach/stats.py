@@ -73,6 +73,8 @@ import pandas as pd
 from statsmodels.stats.oneway import anova_oneway
 from statsmodels.stats.weightstats import DescrStatsW, ttest_ind
 
+from hrl_teach.verdict import Verdict
+
 __all__ = ["claims_table", "mean_ci", "one_way_anova", "t_test"]
 
 # Column order of :func:`claims_table`: what is claimed, then the numbers, then the verdict.
@@ -91,6 +93,7 @@ _COLUMNS = [
     "direction_agrees",
     "significance_agrees",
     "verdict",
+    "reason",
     "dropped",
 ]
 
@@ -151,23 +154,26 @@ def _fmt_p(p: float) -> str:
 
 def _verdict(
     direction: bool | None, significance: bool | None, p: float, alpha: float, paper_p: float | None = None
-) -> str:
+) -> tuple[Verdict, str]:
+    """Our verdict on a claim and the words behind it, from the direction and significance comparisons."""
     if paper_p is not None and paper_p >= alpha and significance is not None:
         # The paper found no difference: the sign of a difference that is not there is noise.
-        return "agrees (neither significant)" if significance else "significance differs"
+        if significance:
+            return Verdict.AGREES, "agrees (neither significant)"
+        return Verdict.DIFFERS, "significance differs"
     if direction is False:
-        return "direction differs"
+        return Verdict.DIFFERS, "direction differs"
     if direction is True:
         if significance is True:
-            return "agrees"
+            return Verdict.AGREES, "agrees"
         if significance is False:
-            return "direction agrees, significance differs"
-        return "direction agrees (no paper p to compare)"
+            return Verdict.SAME_DIRECTION_NOT_SIGNIFICANT, "direction agrees, significance differs"
+        return Verdict.AGREES, "direction agrees (no paper p to compare)"
     if significance is True:
-        return "significance agrees"
+        return Verdict.AGREES, "significance agrees"
     if significance is False:
-        return "significance differs"
-    return f"{'significant' if p < alpha else 'not significant'} (p = {_fmt_p(p)})"
+        return Verdict.DIFFERS, "significance differs"
+    return Verdict.INCONCLUSIVE, f"{'significant' if p < alpha else 'not significant'} (p = {_fmt_p(p)})"
 
 
 def _significance(p: float, paper_p: float | None, alpha: float) -> bool | None:
@@ -225,16 +231,16 @@ def t_test(
     mean_b = float(fb.mean()) if fb.size else math.nan
 
     statistic = p_value = df = math.nan
+    reason = ""
     if fa.size < 2 or fb.size < 2:
-        verdict = "inconclusive (fewer than 2 runs in a group)"
+        reason = "inconclusive (fewer than 2 runs in a group)"
     else:
         df = float(fa.size + fb.size - 2)
         if np.ptp(fa) == 0 and np.ptp(fb) == 0:
-            verdict = "inconclusive (no variation)"
+            reason = "inconclusive (no variation)"
         else:
             t, p, df_sm = ttest_ind(fa, fb, usevar="pooled")
             statistic, p_value, df = float(t), float(p), float(df_sm)
-            verdict = ""
 
     direction = None
     if pm is not None:
@@ -242,8 +248,9 @@ def t_test(
         if math.isfinite(ours_diff) and ours_diff != 0 and paper_diff != 0:
             direction = bool((ours_diff > 0) == (paper_diff > 0))
     significance = _significance(p_value, paper_p, alpha)
-    if not verdict:
-        verdict = _verdict(direction, significance, p_value, alpha, paper_p)
+    verdict = Verdict.INCONCLUSIVE
+    if not reason:
+        verdict, reason = _verdict(direction, significance, p_value, alpha, paper_p)
 
     return {
         "claim": claim,
@@ -260,6 +267,7 @@ def t_test(
         "direction_agrees": direction,
         "significance_agrees": significance,
         "verdict": verdict,
+        "reason": reason,
         "dropped": dropped,
     }
 
@@ -310,20 +318,21 @@ def one_way_anova(
     df_between, df_within = k - 1, n_total - k
 
     statistic = p_value = math.nan
+    reason = ""
     if k < 2:
-        verdict = "inconclusive (fewer than 2 groups with data)"
+        reason = "inconclusive (fewer than 2 groups with data)"
     elif df_within < 1:
-        verdict = "inconclusive (no replicate runs: need more runs than groups)"
+        reason = "inconclusive (no replicate runs: need more runs than groups)"
     elif all(np.ptp(x[codes == c]) == 0 for c in present):
-        verdict = "inconclusive (no variation)"
+        reason = "inconclusive (no variation)"
     else:
         res = anova_oneway(x, codes, use_var="equal")
         statistic, p_value = float(res.statistic), float(res.pvalue)
-        verdict = ""
 
     significance = _significance(p_value, paper_p, alpha)
-    if not verdict:
-        verdict = _verdict(None, significance, p_value, alpha)
+    verdict = Verdict.INCONCLUSIVE
+    if not reason:
+        verdict, reason = _verdict(None, significance, p_value, alpha)
 
     return {
         "claim": claim,
@@ -340,6 +349,7 @@ def one_way_anova(
         "direction_agrees": None,
         "significance_agrees": significance,
         "verdict": verdict,
+        "reason": reason,
         "dropped": dropped,
     }
 

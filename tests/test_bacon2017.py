@@ -1,4 +1,4 @@
-"""Tests of Bacon et al.'s code dynamics and the goal-switch experiment (hrl_teach.tabular.bacon2017)."""
+"""Tests of Bacon et al.'s code dynamics and the goal-switch experiment (hrl_teach.experiments.classic_bacon2017)."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from numba import njit
 from scipy.stats import chi2
 
 from hrl_teach.envs.grid import BACON_GOAL_SWITCH_CELLS, CLASSIC_GOALS, GridMaze
-from hrl_teach.tabular.bacon2017 import (
+from hrl_teach.experiments.classic_bacon2017 import (
     GOAL_SWITCH_CLAIM,
     LEARNERS,
     TERMINATION_CLAIM,
@@ -29,6 +29,7 @@ from hrl_teach.tabular.bacon2017 import (
 )
 from hrl_teach.tabular.model import grid_model, sample_step
 from hrl_teach.tabular.option_critic import bacon_code_dynamics, init_params, option_critic_config, train_option_critic
+from hrl_teach.verdict import Verdict
 
 E, N, W, S = 0, 1, 2, 3
 
@@ -247,24 +248,34 @@ def _synthetic(oc_steps: float, base_steps: float, n_runs: int = 8) -> pd.DataFr
 
 
 def test_recovery_test_verdicts():
-    table, verdict = recovery_test(_synthetic(20, 200))
-    assert verdict == "agrees" and len(table) == 4 and table["significant"].all()
-    assert recovery_test(_synthetic(200, 20))[1] == "does not agree"
-    assert recovery_test(_synthetic(50, 50))[1].startswith("inconclusive")
-    assert recovery_test(_synthetic(20, 200, n_runs=2))[1].startswith("inconclusive")  # too few runs
+    table, verdict, reason = recovery_test(_synthetic(20, 200))
+    assert verdict is Verdict.AGREES and reason == "agrees" and len(table) == 4 and table["significant"].all()
+    assert recovery_test(_synthetic(200, 20))[1:] == (Verdict.DIFFERS, "does not agree")
+    _, verdict, reason = recovery_test(_synthetic(50, 50))
+    assert verdict is Verdict.INCONCLUSIVE and reason.startswith("inconclusive")
+    _, verdict, reason = recovery_test(_synthetic(20, 200, n_runs=2))  # too few runs
+    assert verdict is Verdict.INCONCLUSIVE and reason.startswith("inconclusive")
+    partly = _synthetic(20, 200)
+    sarsa = partly["learner"] == "SARSA(0)"
+    partly.loc[sarsa, "steps"] = partly.loc[sarsa, "steps"] / 10  # SARSA as fast as OC: two pairs of four fail
+    table, verdict, reason = recovery_test(partly)
+    assert verdict is Verdict.SAME_DIRECTION_NOT_SIGNIFICANT and reason == "partly agrees (2 of 4 pairs)"
+    assert table["significant"].sum() == 2
 
 
 def test_hallway_termination_test(env):
     betas = np.full((6, env.n_states, 4), 0.2)
     for cell in ((3, 6), (6, 2), (10, 6)):
         betas[:, env.state_of(*cell), :] = 0.9
-    assert hallway_termination_test(betas, env)["verdict"] == "agrees"
-    assert hallway_termination_test(1.0 - betas, env)["verdict"] == "does not agree"
+    assert hallway_termination_test(betas, env)["verdict"] is Verdict.AGREES
+    assert hallway_termination_test(betas, env)["reason"] == "agrees"
+    assert hallway_termination_test(1.0 - betas, env)["verdict"] is Verdict.DIFFERS
     flat = np.random.default_rng(0).uniform(0.4, 0.6, (6, env.n_states, 4))
-    assert hallway_termination_test(flat, env)["verdict"].startswith("inconclusive")
+    assert hallway_termination_test(flat, env)["verdict"] is Verdict.INCONCLUSIVE
     jitter = np.random.default_rng(1).uniform(0.0, 0.001, betas.shape)
     tiny = 0.5 + 0.05 * (betas - 0.2) + jitter  # 0.535 at the hallways vs 0.5 around them
-    assert hallway_termination_test(tiny, env)["verdict"].startswith("agrees weakly")
+    weak = hallway_termination_test(tiny, env)
+    assert weak["verdict"] is Verdict.AGREES and weak["reason"].startswith("agrees weakly")
 
 
 def test_figures_write_pngs_and_return_tidy_data(tmp_path):
@@ -274,8 +285,9 @@ def test_figures_write_pngs_and_return_tidy_data(tmp_path):
     assert list(data.columns[:4]) == ["learner", "run", "episode", "steps"]
     assert len(data) == 4 * 3 * 40
     assert result.claim == GOAL_SWITCH_CLAIM == data.attrs["claim"]
-    assert result.verdict.split(" (")[0] in {"agrees", "partly agrees", "does not agree", "inconclusive"}
-    assert result.agrees == result.verdict.startswith("agrees")
+    assert isinstance(result.verdict, Verdict) and result.name == "bacon2017_goal_switch_paper"
+    assert result.agrees == (result.verdict is Verdict.AGREES)
+    assert result.reason.split(" (")[0] in {"agrees", "partly agrees", "does not agree", "inconclusive"}
     assert len(result.details["tests"]) == 4 and result.details["window"] == (21, 40)
     maps = figure_termination_maps(tmp_path, n_runs=2, n_episodes=20)
     assert maps.path == tmp_path / "termination_maps_paper.png" and maps.path.stat().st_size > 10_000
@@ -288,7 +300,7 @@ _NO_JIT_SCRIPT = """
 import json
 from hrl_teach.envs.grid import GridMaze
 from hrl_teach.tabular import td
-from hrl_teach.tabular.bacon2017 import LEARNERS, run_goal_switch
+from hrl_teach.experiments.classic_bacon2017 import LEARNERS, run_goal_switch
 out = {name: run_goal_switch(name, runs=[3], n_episodes=4, switch_at=2)["steps"].tolist() for name in LEARNERS}
 env = GridMaze.classic_four_rooms()
 out["Q-learning"] = td.q_learning(env, 4, alpha=0.5, seed=3).q.tolist()

@@ -14,6 +14,7 @@ from hrl_teach.experiments import exp3_handset_subgoals as exp3
 from hrl_teach.experiments import exp4_termination_sweep as exp4
 from hrl_teach.experiments.base import NO_CONVERGENCE, Condition, Scale, run_conditions
 from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+from hrl_teach.verdict import Verdict
 
 TINY = Scale(
     seeds=(0, 1), step_cap=1200, mazes=("one_room_small_obstacles",), xis=(0.0, 0.1), model_sizes=False, name="tiny"
@@ -105,7 +106,7 @@ def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_revers
         }
     claims = exp1.claims(_agents(groups, ("algorithm", "maze", "size")).assign(converged=True))
     conv = claims[claims.metric.str.startswith("convergence")].iloc[0]
-    assert conv.verdict == "agrees" and conv.p_value < 1e-6 and conv.paper_p == 0.036
+    assert conv.verdict is Verdict.AGREES and conv.reason == "agrees" and conv.p_value < 1e-6 and conv.paper_p == 0.036
     path = claims[claims.metric.str.startswith("shortest")].iloc[0]
     assert path.direction_agrees  # PPO's paths shorter, as in the paper
     swapped = {
@@ -114,8 +115,9 @@ def test_experiment_1_claims_agree_when_oc_is_clearly_faster_and_not_when_revers
     }
     reversed_claims = exp1.claims(_agents(swapped, ("algorithm", "maze", "size")).assign(converged=True))
     capped = exp1.claims(_agents(groups, ("algorithm", "maze", "size")).assign(converged=False))
-    assert capped.iloc[0].verdict == NO_CONVERGENCE and capped.iloc[1].verdict != NO_CONVERGENCE
-    assert reversed_claims.iloc[0].verdict == "direction differs"
+    assert capped.iloc[0].reason == NO_CONVERGENCE and capped.iloc[1].reason != NO_CONVERGENCE
+    assert capped.iloc[0].verdict is Verdict.INCONCLUSIVE
+    assert reversed_claims.iloc[0].reason == "direction differs" and reversed_claims.iloc[0].verdict is Verdict.DIFFERS
 
 
 def test_experiment_4_anova_finds_options_that_lengthen_with_xi():
@@ -130,7 +132,8 @@ def test_experiment_4_anova_finds_options_that_lengthen_with_xi():
     }
     claims = exp4.claims(_agents(groups, ("termination_reg",))).set_index("metric")
     assert claims.loc["average option length (steps)", "p_value"] < 1e-6
-    assert claims.loc["average option length (steps)", "verdict"] == "significance agrees"
+    assert claims.loc["average option length (steps)", "reason"] == "significance agrees"
+    assert claims.loc["average option length (steps)", "verdict"] is Verdict.AGREES
     assert claims.loc["shortest path (steps)", "p_value"] > 1e-3  # paths drawn alike: no effect to find
     table = exp4.paper_table(_agents(groups, ("termination_reg",)).assign(converged=True))
     assert table["option_length (paper)"].tolist() == [1.033, 8.655, 33.392]
@@ -146,7 +149,11 @@ def test_experiment_runs_writes_its_tables_and_reads_a_finished_run_back(tmp_pat
     assert (result.agents.convergence_steps >= 1200).all()  # nothing converges in 1,200 steps: capped
     assert {"agents.csv", "claims.csv", "paper_table.csv", "scale.json"} <= {p.name for p in out.iterdir()}
     assert list(result.claims.metric) == ["convergence time (steps)", "shortest path (steps)"]
-    assert result.claims.verdict.iloc[0] == NO_CONVERGENCE  # capped times are not convergence times
+    assert result.claims.reason.iloc[0] == NO_CONVERGENCE  # capped times are not convergence times
+    assert result.claims.verdict.iloc[0] is Verdict.INCONCLUSIVE
+    assert result.path == out / "summary.png" and result.path.stat().st_size > 10_000
+    written = pd.read_csv(out / "claims.csv")
+    assert written["verdict"].map(Verdict.parse).tolist() == result.claims["verdict"].tolist()
     assert result.paper_table["convergence (paper)"].tolist() == [163815.0, 350398.4]
     checkpoints = sorted(out.glob("*/checkpoint.pt"))
     stamps = [p.stat().st_mtime_ns for p in checkpoints]
@@ -183,7 +190,8 @@ def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):
     assert main(args) == 0
     out = capsys.readouterr().out
     assert "Experiment 4: the termination regulariser ξ" in out and "exp4_termination_sweep-paper-custom" in out
-    claim_lines = [line for line in out.splitlines() if line[:4] in ("  ✓ ", "  ~ ", "  ? ", "  ✗ ")]
+    symbols = tuple(f"  {v.symbol} " for v in Verdict)
+    claim_lines = [line for line in out.splitlines() if line.startswith(symbols)]
     assert len(claim_lines) == 3 and all(line.startswith("  ? ") for line in claim_lines)  # one seed: inconclusive
     assert "inconclusive" in claim_lines[0]
     assert (tmp_path / "exp4_termination_sweep-paper-custom" / "summary.png").stat().st_size > 10_000
@@ -192,16 +200,15 @@ def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):
     assert "seeds must be one or more integers ≥ 0" in capsys.readouterr().err
 
 
-def test_summary_figure_has_a_panel_per_metric_and_refuses_other_results(tmp_path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from hrl_teach.experiments.plots import plot_experiment
-
+def test_each_experiment_draws_its_own_figure_a_panel_per_metric(tmp_path):
     result = exp2.run(TINY, tmp_path, progress=False)
-    figure = plot_experiment(result)
+    figure = exp2.figure(result)
     labels = [ax.get_ylabel() for ax in figure.axes]
     assert labels == ["convergence time (steps)", "shortest path (steps)", "average option length (steps)"]
-    result.name = "my_experiment"
-    with pytest.raises(ValueError, match="not one of the paper's experiments"):
-        plot_experiment(result)
+    assert figure.get_suptitle().startswith("Experiment 2: learned terminations")
+    assert result.path == tmp_path / "summary.png"
+    sweep = exp4.figure(exp4.Reproduction("exp4", exp4.claims(result.agents.assign(termination_reg=0.01)),
+                                          {"agents": result.agents.assign(termination_reg=0.01)}, scale=TINY))
+    assert [ax.get_ylabel() for ax in sweep.axes] == [
+        "average option length (steps)", "convergence time (steps)", "shortest path (steps)"
+    ]

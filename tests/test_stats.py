@@ -10,6 +10,7 @@ import pytest
 from scipy import stats as sps
 
 from hrl_teach.stats import claims_table, mean_ci, one_way_anova, t_test
+from hrl_teach.verdict import Verdict
 
 KEYS = {
     "claim",
@@ -26,6 +27,7 @@ KEYS = {
     "direction_agrees",
     "significance_agrees",
     "verdict",
+    "reason",
     "dropped",
 }
 
@@ -101,7 +103,7 @@ def test_verdict_agrees():
     row = tt(PPO, OC, paper_means=(50_000, 45_000), paper_p=0.001)
     assert row["direction_agrees"] is True
     assert row["significance_agrees"] is True
-    assert row["verdict"] == "agrees"
+    assert row["reason"] == "agrees" and row["verdict"] is Verdict.AGREES
     assert row["paper"] == "50,000 / 45,000"
     assert row["paper_p"] == 0.001
 
@@ -109,7 +111,7 @@ def test_verdict_agrees():
 def test_verdict_direction_differs():
     row = tt(PPO, OC, paper_means=(40_000, 45_000), paper_p=0.001)
     assert row["direction_agrees"] is False
-    assert row["verdict"] == "direction differs"
+    assert row["reason"] == "direction differs" and row["verdict"] is Verdict.DIFFERS
 
 
 def test_verdict_significance_differs():
@@ -118,34 +120,35 @@ def test_verdict_significance_differs():
     assert row["p_value"] < 0.05
     assert row["direction_agrees"] is True
     assert row["significance_agrees"] is False
-    assert row["verdict"] == "significance differs"  # the paper found no difference: direction is not compared
+    assert row["reason"] == "significance differs"  # the paper found no difference: direction is not compared
     # The paper's difference significant, ours not: the direction still counts.
     weak = tt([1, 2, 3, 4], [2, 3, 4, 5], paper_means=(1, 2), paper_p=0.001)
-    assert weak["p_value"] > 0.05 and weak["verdict"] == "direction agrees, significance differs"
+    assert weak["p_value"] > 0.05 and weak["reason"] == "direction agrees, significance differs"
+    assert weak["verdict"] is Verdict.SAME_DIRECTION_NOT_SIGNIFICANT
 
 
 def test_verdict_when_neither_finds_a_difference_ignores_the_direction():
     row = tt([1, 2, 3], [1.5, 2.5, 3.5], paper_means=(1, 2), paper_p=0.45)  # ours: a < b too, p ≈ 0.58
-    assert row["verdict"] == "agrees (neither significant)"
+    assert row["reason"] == "agrees (neither significant)"
     flipped = tt([1.5, 2.5, 3.5], [1, 2, 3], paper_means=(1, 2), paper_p=0.45)  # a > b: still no difference
-    assert flipped["direction_agrees"] is False and flipped["verdict"] == "agrees (neither significant)"
+    assert flipped["direction_agrees"] is False and flipped["reason"] == "agrees (neither significant)"
 
 
 def test_alpha_moves_the_significance_call():
     # p ≈ 0.021: significant at 0.05, not at 0.01; the paper's p = 0.03 follows the same cut.
     at_05 = tt([1, 2, 3], [4, 5, 6], paper_means=(2, 5), paper_p=0.03)
     at_01 = tt([1, 2, 3], [4, 5, 6], paper_means=(2, 5), paper_p=0.001, alpha=0.01)
-    assert at_05["verdict"] == "agrees"
+    assert at_05["reason"] == "agrees"
     assert at_01["significance_agrees"] is False
 
 
 def test_verdict_without_paper_info():
     sig = tt([1, 2, 3], [4, 5, 6])
-    assert sig["verdict"] == "significant (p = 0.021)"
+    assert sig["reason"] == "significant (p = 0.021)" and sig["verdict"] is Verdict.INCONCLUSIVE
     assert sig["direction_agrees"] is None and sig["significance_agrees"] is None
     assert sig["paper"] == "" and math.isnan(sig["paper_p"])
     ns = tt([1, 2, 3], [1.5, 2.5, 3.5])
-    assert ns["verdict"].startswith("not significant (p = ")
+    assert ns["reason"].startswith("not significant (p = ")
 
 
 def test_direction_none_when_difference_is_zero():
@@ -158,7 +161,8 @@ def test_direction_none_when_difference_is_zero():
 
 def test_inconclusive_with_one_run():
     row = tt([5.0], [1, 2, 3], paper_means=(5, 2), paper_p=0.01)
-    assert row["verdict"] == "inconclusive (fewer than 2 runs in a group)"
+    assert row["reason"] == "inconclusive (fewer than 2 runs in a group)"
+    assert row["verdict"] is Verdict.INCONCLUSIVE
     assert math.isnan(row["p_value"]) and math.isnan(row["statistic"])
     assert row["significance_agrees"] is None
     assert row["n"] == "1 / 3"
@@ -166,11 +170,11 @@ def test_inconclusive_with_one_run():
 
 def test_inconclusive_without_variation():
     row = tt([3, 3, 3], [3, 3, 3], paper_p=0.01)
-    assert row["verdict"] == "inconclusive (no variation)"
+    assert row["reason"] == "inconclusive (no variation)"
     assert math.isnan(row["p_value"])
     assert row["significance_agrees"] is None
     # different constants: t = ±∞ is meaningless, still inconclusive
-    assert tt([1, 1, 1], [2, 2, 2])["verdict"] == "inconclusive (no variation)"
+    assert tt([1, 1, 1], [2, 2, 2])["reason"] == "inconclusive (no variation)"
 
 
 def test_infinite_values_are_dropped_and_counted():
@@ -185,7 +189,7 @@ def test_infinite_values_are_dropped_and_counted():
     # a group with every run dropped is inconclusive, not an error
     gone = tt([math.inf, math.inf], [1, 2, 3])
     assert gone["dropped"] == 2
-    assert gone["verdict"] == "inconclusive (fewer than 2 runs in a group)"
+    assert gone["reason"] == "inconclusive (fewer than 2 runs in a group)"
 
 
 # --------------------------------------------------------------------------- ANOVA
@@ -224,7 +228,7 @@ def test_anova_unequal_sizes_and_string_labels_match_scipy():
     assert row["p_value"] == pytest.approx(ref.pvalue, rel=1e-10)
     assert row["df"] == "2, 9"
     assert row["ours"] == "1.01 … 33.5"
-    assert row["verdict"].startswith("significant (p = ")
+    assert row["reason"].startswith("significant (p = ")
 
 
 def test_anova_with_two_groups_is_the_squared_t_test():
@@ -236,12 +240,12 @@ def test_anova_with_two_groups_is_the_squared_t_test():
 
 def test_anova_significance_verdicts():
     values, groups = _xi_sweep()
-    assert anova(values, groups, paper_p=0.01)["verdict"] == "significance agrees"
+    assert anova(values, groups, paper_p=0.01)["reason"] == "significance agrees"
     differs = anova(values, groups, paper_p=0.3)
     assert differs["significance_agrees"] is False
-    assert differs["verdict"] == "significance differs"
+    assert differs["reason"] == "significance differs"
     flat = anova([1, 2, 3, 1.1, 2.1, 2.9], [0, 0, 0, 1, 1, 1], paper_p=0.5)
-    assert flat["p_value"] > 0.5 and flat["verdict"] == "significance agrees"
+    assert flat["p_value"] > 0.5 and flat["reason"] == "significance agrees"
 
 
 def test_anova_drops_nonfinite_and_inconclusive_cases():
@@ -257,13 +261,13 @@ def test_anova_drops_nonfinite_and_inconclusive_cases():
     assert row["statistic"] == pytest.approx(ref.statistic, rel=1e-10)
 
     one_group = anova([1, 2, 3, math.inf], ["a", "a", "a", "b"], paper_p=0.01)
-    assert one_group["verdict"].startswith("inconclusive")
+    assert one_group["reason"].startswith("inconclusive")
     assert math.isnan(one_group["p_value"]) and one_group["significance_agrees"] is None
     no_replicates = anova([1, 2, 3], ["a", "b", "c"])
-    assert no_replicates["verdict"].startswith("inconclusive")
+    assert no_replicates["reason"].startswith("inconclusive")
     assert no_replicates["df"] == "2, 0"
     constant = anova([2, 2, 5, 5], [0, 0, 1, 1])
-    assert constant["verdict"] == "inconclusive (no variation)"
+    assert constant["reason"] == "inconclusive (no variation)"
     assert math.isnan(constant["p_value"])
 
 
@@ -290,6 +294,7 @@ def test_claims_table_column_order():
         "direction_agrees",
         "significance_agrees",
         "verdict",
+        "reason",
         "dropped",
         "note",
     ]

@@ -1,4 +1,4 @@
-"""Tests of the figure functions of Sutton, Precup & Singh (1999) (hrl_teach.tabular.sutton1999)."""
+"""Tests of the figure functions of Sutton, Precup & Singh (1999) (hrl_teach.experiments.classic_sutton1999)."""
 
 from __future__ import annotations
 
@@ -7,13 +7,20 @@ from pathlib import Path
 import numpy as np
 
 import hrl_teach
-from hrl_teach.tabular import sutton1999 as paper
+from hrl_teach.experiments import classic_sutton1999 as paper
+from hrl_teach.verdict import Verdict
 
 
 def test_default_outdir_is_the_repository_figures_folder():
     from hrl_teach.figures import default_figures_dir
 
     assert default_figures_dir() == Path(hrl_teach.__file__).resolve().parents[1] / "figures"
+
+
+def test_the_old_import_path_is_the_same_module():
+    from hrl_teach.tabular import sutton1999
+
+    assert sutton1999 is paper
 
 
 def test_paper_constants():
@@ -37,6 +44,7 @@ def test_figure_4_svi(tmp_path):
     res = paper.figure_4_svi_primitive_vs_hallway(tmp_path)
     assert res.path.exists() and res.path.parent == tmp_path and res.path.stat().st_size > 10_000
     assert res.agrees, res.data["checks"]
+    assert res.verdict is Verdict.AGREES and res.reason == "agrees" and res.name == "sutton1999_fig4"
     assert "Paper:" in res.claim and "agrees" in res.claim
     prim, hall, dist = res.data["primitive_history"], res.data["hallway_history"], res.data["distance_to_goal"]
     for k in (1, 2, 3):  # one cell per iteration
@@ -66,6 +74,9 @@ def test_figure_6_smdp_in_fast_mode(monkeypatch, tmp_path):
     # and learning helps: later episodes are shorter than the first ones with primitive actions
     assert curves[("G1", "A")][-50:].mean() < 0.3 * curves[("G1", "A")][:10].mean()
     assert ("agrees" in res.claim) == res.agrees
+    assert res.verdict is (Verdict.AGREES if res.agrees else Verdict.DIFFERS)
+    failed = [name for name, ok in res.data["checks"].items() if not ok]
+    assert all(name in res.reason for name in failed)
 
 
 def test_figure_10_intra_option_in_fast_mode(monkeypatch, tmp_path):

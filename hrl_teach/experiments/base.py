@@ -9,7 +9,8 @@ kind and same batch-wide settings); its results land in their own run folder::
       <condition>/      one train_resumable folder per condition (job.json, checkpoint.pt,
                         episodes.csv, agents.csv, maps.npz, ...)
       agents.csv        every agent of every condition, with the condition's labels
-      claims.csv        the statistical tests, ours beside the paper's
+      claims.csv        the statistical tests, ours beside the paper's, each with its verdict
+      summary.png       the experiment's figure (drawn by its module's ``figure``)
 
 :func:`run_conditions` trains the conditions one after the other. Interrupted (Ctrl-C, a
 closed laptop), the same call starts again where it stopped: finished conditions are read
@@ -23,20 +24,24 @@ or ``Scale.fast()`` (a few seeds, a small cap: minutes on a laptop, statistics m
 from __future__ import annotations
 
 import json
-import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+from matplotlib.figure import Figure
 
 from hrl_teach.budget import fast_mode
+from hrl_teach.experiments.result import Reproduction
 from hrl_teach.experiments.runner import train_resumable
+from hrl_teach.figures import save_figure
+from hrl_teach.paths import results_root
+from hrl_teach.verdict import Verdict
 
 __all__ = [
     "Condition",
-    "ExperimentResult",
+    "Reproduction",
     "Scale",
     "default_results_dir",
     "default_scale",
@@ -99,17 +104,6 @@ def default_scale() -> Scale:
     return Scale.fast() if fast_mode() else Scale.paper()
 
 
-_CHECKOUT = Path(__file__).resolve().parents[2]
-
-
-def results_root() -> Path:
-    """Where experiments keep their runs: ``$HRL_TEACH_RESULTS`` if set, else ``results/`` of the source
-    checkout when run from one (notebooks in any folder share it), else ``./results``."""
-    if os.environ.get("HRL_TEACH_RESULTS"):
-        return Path(os.environ["HRL_TEACH_RESULTS"])
-    return _CHECKOUT / "results" if (_CHECKOUT / "pyproject.toml").exists() else Path.cwd() / "results"
-
-
 def default_results_dir(experiment: str, scale: Scale, root: str | Path | None = None) -> Path:
     """``<root>/<experiment>-<scale name>``; ``root`` defaults to :func:`results_root`."""
     return (results_root() if root is None else Path(root)) / f"{experiment}-{scale.name}"
@@ -132,29 +126,6 @@ class Condition:
         if not self.configs:
             raise ValueError(f"condition {self.name!r} has no agents")
         object.__setattr__(self, "configs", tuple(self.configs))
-
-
-@dataclass
-class ExperimentResult:
-    """What an experiment leaves behind, as data (a chapter draws its figures from these)."""
-
-    name: str
-    scale: Scale
-    out_dir: Path
-    agents: pd.DataFrame
-    """One row per agent: the condition's labels, seed, converged, convergence_steps, best_length, ..."""
-    episodes: pd.DataFrame
-    """One row per training episode per agent, with the condition's labels."""
-    claims: pd.DataFrame
-    """The statistical tests: one row per claim, ours beside the paper's (:func:`hrl_teach.stats.claims_table`)."""
-    paper_table: pd.DataFrame
-    """The paper's table for this experiment beside ours (means over seeds)."""
-
-    def __repr__(self) -> str:
-        return (
-            f"ExperimentResult({self.name!r}, scale={self.scale.name!r}, {len(self.agents)} agents, "
-            f"{len(self.claims)} claims, out_dir={str(self.out_dir)!r})"
-        )
 
 
 def _labelled(frame: pd.DataFrame, condition: Condition) -> pd.DataFrame:
@@ -214,14 +185,22 @@ def unless_all_capped(row: dict[str, Any], converged: pd.Series) -> dict[str, An
     and a test on them only measures that noise.
     """
     if not bool(pd.Series(converged).astype(bool).any()):
-        row = {**row, "verdict": NO_CONVERGENCE, "direction_agrees": None, "significance_agrees": None}
+        row = {
+            **row,
+            "verdict": Verdict.INCONCLUSIVE,
+            "reason": NO_CONVERGENCE,
+            "direction_agrees": None,
+            "significance_agrees": None,
+        }
     return row
 
 
-def write_tables(result: ExperimentResult) -> None:
+def write_tables(result: Reproduction) -> None:
     """``agents.csv``, ``claims.csv``, ``paper_table.csv`` and ``scale.json`` into the experiment's folder."""
     result.agents.to_csv(result.out_dir / "agents.csv", index=False)
-    result.claims.to_csv(result.out_dir / "claims.csv", index=False)
+    result.claims.assign(verdict=[v.label for v in result.claims["verdict"]]).to_csv(
+        result.out_dir / "claims.csv", index=False
+    )
     result.paper_table.to_csv(result.out_dir / "paper_table.csv", index=False)
     scale = {k: list(v) if isinstance(v, tuple) else v for k, v in result.scale.__dict__.items()}
     (result.out_dir / "scale.json").write_text(json.dumps(scale, indent=1), encoding="utf-8")
@@ -303,13 +282,16 @@ def run_experiment(
     conditions: Sequence[Condition],
     claims: Callable[[pd.DataFrame], pd.DataFrame],
     paper_table: Callable[[pd.DataFrame], pd.DataFrame],
+    figure: Callable[[Reproduction], Figure],
     scale: Scale,
     out_dir: str | Path | None,
     progress: bool,
-) -> ExperimentResult:
-    """Train the conditions into the experiment's folder (resuming), test its claims, write its tables."""
+) -> Reproduction:
+    """Train the conditions into the experiment's folder (resuming), test its claims, write its tables and figure."""
     out_dir = Path(out_dir) if out_dir is not None else default_results_dir(name, scale)
     agents, episodes = run_conditions(conditions, out_dir, progress=progress)
-    result = ExperimentResult(name, scale, out_dir, agents, episodes, claims(agents), paper_table(agents))
+    data = {"agents": agents, "episodes": episodes, "paper_table": paper_table(agents)}
+    result = Reproduction(name, claims(agents), data, scale=scale, out_dir=out_dir)
     write_tables(result)
+    result.path = save_figure(figure(result), out_dir, "summary.png")
     return result

@@ -55,7 +55,8 @@ from statsmodels.stats.multitest import multipletests
 from hrl_teach.budget import scaled
 from hrl_teach.envs.grid import BACON_GOAL_SWITCH_CELLS, CLASSIC_GOALS, GridMaze
 from hrl_teach.envs.render import plot_grid_values
-from hrl_teach.figures import FigureResult, save_figure
+from hrl_teach.experiments.result import Reproduction, claim_row
+from hrl_teach.figures import save_figure
 from hrl_teach.tabular.actor_critic import _kwargs_from_oc, init_actor_critic, run_actor_critic_episodes
 from hrl_teach.tabular.model import GridModel, grid_model
 from hrl_teach.tabular.option_critic import (
@@ -66,6 +67,7 @@ from hrl_teach.tabular.option_critic import (
     train_option_critic,
 )
 from hrl_teach.tabular.td import BEHAVIOURS, run_td_episodes
+from hrl_teach.verdict import Verdict
 
 __all__ = [
     "DYNAMICS",
@@ -302,15 +304,15 @@ def goal_switch_data(
 # =========================================================================== the claim, measured
 def recovery_test(
     data: pd.DataFrame, *, window: tuple[int, int] = (1001, 1100), alpha: float = 0.05
-) -> tuple[pd.DataFrame, str]:
+) -> tuple[pd.DataFrame, Verdict, str]:
     """Does each OC learner need fewer steps than each primitive learner in episodes ``window``?
 
     Per run, the mean steps over the window (1-based, inclusive); then a one-sided
     Mann–Whitney U test per (OC, baseline) pair (H₁: OC's per-run means are smaller), Holm
-    correction over the pairs. Returns the table and a verdict: ``"agrees"`` (every pair
-    significant), ``"partly agrees"`` (some), ``"does not agree"`` (none, and some pair is
-    significant the other way) or ``"inconclusive"`` (no significant difference either way,
-    e.g. with few runs).
+    correction over the pairs. Returns the table, our verdict and its reason: AGREES (every
+    pair significant), SAME_DIRECTION_NOT_SIGNIFICANT ("partly agrees": some pairs, none
+    significant the other way), DIFFERS ("does not agree": some pair significant the other
+    way) or INCONCLUSIVE (no significant difference either way, e.g. with few runs).
     """
     lo, hi = window
     in_window = data[(data["episode"] >= lo) & (data["episode"] <= hi)]
@@ -340,20 +342,20 @@ def recovery_test(
             )
     table = pd.DataFrame(rows)
     if table.empty:
-        return table, "not tested (needs an OC learner and a primitive learner)"
+        return table, Verdict.INCONCLUSIVE, "not tested (needs an OC learner and a primitive learner)"
     table["p_holm"] = multipletests(table["p"], alpha=alpha, method="holm")[1]
     table["significant"] = table["p_holm"] < alpha
     table["p_opposite_holm"] = multipletests(table["p_opposite"], alpha=alpha, method="holm")[1]
     n_sig = int(table["significant"].sum())
+    opposite = bool((table["p_opposite_holm"] < alpha).any())
     if n_sig == len(table):
-        verdict = "agrees"
-    elif n_sig > 0:
-        verdict = "partly agrees"
-    elif (table["p_opposite_holm"] < alpha).any():
-        verdict = "does not agree"
-    else:
-        verdict = f"inconclusive (no significant difference with {int(table['n_runs'].min())} runs)"
-    return table, verdict
+        return table, Verdict.AGREES, "agrees"
+    if opposite:
+        return table, Verdict.DIFFERS, "does not agree" if n_sig == 0 else "partly agrees, partly the other way"
+    if n_sig > 0:
+        return table, Verdict.SAME_DIRECTION_NOT_SIGNIFICANT, f"partly agrees ({n_sig} of {len(table)} pairs)"
+    runs = int(table["n_runs"].min())
+    return table, Verdict.INCONCLUSIVE, f"inconclusive (no significant difference with {runs} runs)"
 
 
 def _window_means(data: pd.DataFrame, lo: int, hi: int) -> dict[str, float]:
@@ -361,13 +363,11 @@ def _window_means(data: pd.DataFrame, lo: int, hi: int) -> dict[str, float]:
     return {str(k): float(v) for k, v in sel.groupby("learner", observed=True)["steps"].mean().items()}
 
 
-def _result(path: Path, data: pd.DataFrame) -> FigureResult:
-    """The figure's result: the claim and verdict from the frame's ``attrs``, the rest as details."""
-    details = {k: v for k, v in data.attrs.items() if k not in {"claim", "verdict", "path"}}
-    verdict = data.attrs["verdict"]
-    return FigureResult(
-        path, data.attrs["claim"], agrees=verdict.startswith("agrees"), verdict=verdict, data=data, details=details
-    )
+def _result(name: str, path: Path, data: pd.DataFrame, verdict: Verdict) -> Reproduction:
+    """The figure's result: the claim and reason from the frame's ``attrs``, the rest as details."""
+    details = {k: v for k, v in data.attrs.items() if k not in {"claim", "verdict", "reason", "path"}}
+    claims = pd.DataFrame([claim_row(data.attrs["claim"], verdict, data.attrs["reason"])])
+    return Reproduction(name, claims, data, path=path, details=details)
 
 
 # =========================================================================== figure: goal switch
@@ -385,12 +385,12 @@ def figure_goal_switch(
     window: tuple[int, int] | None = None,
     filename: str | None = None,
     **kwargs: Any,
-) -> FigureResult:
+) -> Reproduction:
     """The goal-switch figure: mean steps per episode of OC (4, 8 options), AC-PG and SARSA(0).
 
     ``n_runs`` defaults to ``scaled(350, fast=6)``. Writes ``goal_switch_<preset>.png`` into
-    ``outdir`` (default :func:`~hrl_teach.figures.default_figures_dir`) and returns a
-    :class:`~hrl_teach.figures.FigureResult` whose ``data`` is :func:`goal_switch_data`'s
+    ``outdir`` (default :func:`~hrl_teach.paths.default_figures_dir`) and returns a
+    :class:`~hrl_teach.experiments.result.Reproduction` whose ``data`` is :func:`goal_switch_data`'s
     frame and whose ``details`` (also the frame's ``attrs``) hold the ``tests`` table of
     :func:`recovery_test` (as records) over ``window`` (default: the 100 episodes after the
     switch), the ``window_means`` before and after, and the settings. The figure shows the
@@ -402,12 +402,13 @@ def figure_goal_switch(
         n_runs=n_runs, n_episodes=n_episodes, switch_at=switch_at, seed=seed, preset=preset, **kwargs
     )
     window = (switch_at + 1, min(n_episodes, switch_at + 100)) if window is None else window
-    table, verdict = recovery_test(data, window=window)
+    table, verdict, reason = recovery_test(data, window=window)
     before = (max(1, switch_at - 99), switch_at)
     data.attrs.update(
         {
             "claim": GOAL_SWITCH_CLAIM,
-            "verdict": verdict,
+            "verdict": verdict.label,
+            "reason": reason,
             "test": "one-sided Mann–Whitney U on per-run mean steps in the window, Holm-corrected over the 4 pairs",
             "window": window,
             "tests": table.to_dict("records"),
@@ -418,14 +419,14 @@ def figure_goal_switch(
                          "seed": seed, **{k: v for k, v in kwargs.items()}},
         }
     )  # fmt: skip
-    figure = _draw_goal_switch(data, switch_at, window, table, verdict, preset)
+    figure = _draw_goal_switch(data, switch_at, window, table, reason, preset)
     path = save_figure(figure, outdir, filename or f"goal_switch_{preset}.png")
     data.attrs["path"] = str(path)
-    return _result(path, data)
+    return _result(f"bacon2017_goal_switch_{preset}", path, data, verdict)
 
 
 def _draw_goal_switch(
-    data: pd.DataFrame, switch_at: int, window: tuple[int, int], table: pd.DataFrame, verdict: str, preset: str
+    data: pd.DataFrame, switch_at: int, window: tuple[int, int], table: pd.DataFrame, reason: str, preset: str
 ) -> Figure:
     figure = Figure(figsize=(10.0, 7.0))
     ax = figure.add_axes((0.08, 0.34, 0.62, 0.60))
@@ -445,7 +446,7 @@ def _draw_goal_switch(
     ax.set_ylabel(f"steps per episode (mean of {n_runs} runs, band ±1 s.e.)")
     ax.set_title(f"Four-rooms goal switch (Bacon et al. 2017), preset '{preset}'", fontsize=10)
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), frameon=False, fontsize="small")
-    lines = [f"Paper's claim: {GOAL_SWITCH_CLAIM.split(': ', 1)[1]}.", f"Ours: {verdict}."]
+    lines = [f"Paper's claim: {GOAL_SWITCH_CLAIM.split(': ', 1)[1]}.", f"Ours: {reason}."]
     lines.append(f"Mean steps in episodes {window[0]}–{window[1]} (per-run means; one-sided Mann–Whitney U, Holm):")
     means = _window_means(data, *window)
     lines.append("    " + ",  ".join(f"{k}: {v:.1f}" for k, v in means.items()))
@@ -500,10 +501,10 @@ def hallway_termination_test(
 ) -> dict[str, Any]:
     """Mean β near the (non-goal) hallways vs elsewhere, per run (all options), one-sided Wilcoxon signed-rank.
 
-    "Near" is a hallway cell or one of its neighbours; the goal is left out. Verdict:
-    ``"agrees"`` if significant and the mean β differs by at least ``min_difference``,
-    ``"agrees weakly"`` if significant with a smaller difference, ``"does not agree"`` if
-    significant the other way, else ``"inconclusive"``.
+    "Near" is a hallway cell or one of its neighbours; the goal is left out. ``verdict``:
+    AGREES if significant (``reason`` "agrees" when the mean β differs by at least
+    ``min_difference``, "agrees weakly" with a smaller difference), DIFFERS if significant
+    the other way, else INCONCLUSIVE.
     """
     near = _near_hallway_mask(grid)
     other = ~near
@@ -520,11 +521,15 @@ def hallway_termination_test(
     else:
         p_opposite = math.nan
     if not p < alpha:
-        verdict = "does not agree" if p_opposite < alpha else "inconclusive (no significant difference)"
+        if p_opposite < alpha:
+            verdict, reason = Verdict.DIFFERS, "does not agree"
+        else:
+            verdict, reason = Verdict.INCONCLUSIVE, "inconclusive (no significant difference)"
     elif difference >= min_difference:
-        verdict = "agrees"
+        verdict, reason = Verdict.AGREES, "agrees"
     else:
-        verdict = f"agrees weakly (significant, but mean β differs by {difference:.3f} < {min_difference})"
+        verdict = Verdict.AGREES
+        reason = f"agrees weakly (significant, but mean β differs by {difference:.3f} < {min_difference})"
     return {
         "mean_beta_near_hallways": float(near_means.mean()),
         "mean_beta_elsewhere": float(other_means.mean()),
@@ -533,6 +538,7 @@ def hallway_termination_test(
         "p_wilcoxon": p,
         "difference": difference,
         "verdict": verdict,
+        "reason": reason,
     }
 
 
@@ -546,15 +552,15 @@ def figure_termination_maps(
     preset: str = "paper",
     filename: str | None = None,
     **oc_overrides: Any,
-) -> FigureResult:
+) -> Reproduction:
     """Termination maps β_ω(s) of a trained Option-Critic with 4 and with 8 options (run 0 drawn).
 
     Trains ``n_runs`` (default ``scaled(20, fast=3)``) agents per option count for
     ``n_episodes`` on the east-hallway goal, draws run 0's maps (one panel per option, a
     shared 0–1 colour scale), and tests the paper's claim with
     :func:`hallway_termination_test` over the runs. Writes ``termination_maps_<preset>.png``
-    into ``outdir`` (default :func:`~hrl_teach.figures.default_figures_dir`) and returns a
-    :class:`~hrl_teach.figures.FigureResult` whose ``data`` is a tidy frame (n_options, run,
+    into ``outdir`` (default :func:`~hrl_teach.paths.default_figures_dir`) and returns a
+    :class:`~hrl_teach.experiments.result.Reproduction` whose ``data`` is a tidy frame (n_options, run,
     option, state, row, col, beta) and whose ``details`` hold the ``tests`` and settings.
     """
     n_runs = scaled(20, fast=3) if n_runs is None else int(n_runs)
@@ -583,34 +589,40 @@ def figure_termination_maps(
             )
         )
     data = pd.concat(frames, ignore_index=True)
-    verdicts = [t["verdict"] for t in tests.values()]
-    if all(v == "agrees" for v in verdicts):
-        verdict = "agrees"
-    elif all(v == "does not agree" for v in verdicts):
-        verdict = "does not agree"
-    elif all(v.startswith("inconclusive") for v in verdicts):
-        verdict = "inconclusive (no significant difference)"
-    elif all(v.startswith("agrees") for v in verdicts):
-        verdict = "agrees weakly (significant, small differences)"
-    else:
-        verdict = "partly agrees"
+    verdict, reason = _combined([(t["verdict"], t["reason"]) for t in tests.values()])
     data.attrs.update(
         {
             "claim": TERMINATION_CLAIM,
-            "verdict": verdict,
+            "verdict": verdict.label,
+            "reason": reason,
             "tests": tests,
             "settings": {"preset": preset, "dynamics": dynamics, "n_runs": n_runs, "n_episodes": n_episodes,
                          "seed": seed, **oc_overrides},
         }
     )  # fmt: skip
-    figure = _draw_termination_maps(grid, maps, tests, verdict, preset, n_episodes)
+    figure = _draw_termination_maps(grid, maps, tests, reason, preset, n_episodes)
     path = save_figure(figure, outdir, filename or f"termination_maps_{preset}.png")
     data.attrs["path"] = str(path)
-    return _result(path, data)
+    return _result(f"bacon2017_termination_maps_{preset}", path, data, verdict)
+
+
+def _combined(verdicts: list[tuple[Verdict, str]]) -> tuple[Verdict, str]:
+    """One verdict over the option counts: the common one, else "partly agrees" (DIFFERS if any does)."""
+    kinds = {v for v, _ in verdicts}
+    if kinds == {Verdict.AGREES}:
+        weak = any(reason != "agrees" for _, reason in verdicts)
+        return Verdict.AGREES, "agrees weakly (significant, small differences)" if weak else "agrees"
+    if kinds == {Verdict.DIFFERS}:
+        return Verdict.DIFFERS, "does not agree"
+    if kinds == {Verdict.INCONCLUSIVE}:
+        return Verdict.INCONCLUSIVE, "inconclusive (no significant difference)"
+    if Verdict.DIFFERS in kinds:
+        return Verdict.DIFFERS, "partly agrees, partly the other way"
+    return Verdict.SAME_DIRECTION_NOT_SIGNIFICANT, "partly agrees"
 
 
 def _draw_termination_maps(
-    grid: GridMaze, maps: dict[int, np.ndarray], tests: dict[int, dict[str, Any]], verdict: str, preset: str,
+    grid: GridMaze, maps: dict[int, np.ndarray], tests: dict[int, dict[str, Any]], reason: str, preset: str,
     n_episodes: int,
 ) -> Figure:  # fmt: skip
     n_cols = max(min(n, 4) for n in maps)
@@ -637,7 +649,7 @@ def _draw_termination_maps(
         f"Termination maps after {n_episodes} episodes, goal in the east hallway (run 0, preset '{preset}')",
         fontsize=10,
     )
-    lines = [f"Paper's claim: {TERMINATION_CLAIM.split(': ', 1)[1]}.  Ours: {verdict}."]
+    lines = [f"Paper's claim: {TERMINATION_CLAIM.split(': ', 1)[1]}.  Ours: {reason}."]
     for n_options, t in tests.items():
         lines.append(
             f"  {n_options} options: mean β near hallways {t['mean_beta_near_hallways']:.3f} vs elsewhere "

@@ -1,10 +1,11 @@
 r"""The classic results of Sutton, Precup & Singh (1999), "Between MDPs and semi-MDPs", one function per figure.
 
 Each ``figure_*`` function computes its experiment, writes a PNG into ``outdir``
-(default: the checkout's ``figures/`` folder, see :func:`hrl_teach.figures.default_figures_dir`)
-and returns a :class:`~hrl_teach.figures.FigureResult`: the numbers behind the picture, the
-paper's claim and whether ours agrees (the same sentence is printed under the figure), as
-every figure function of the library does. Sizes follow :func:`hrl_teach.budget.scaled`: ``HRL_TEACH_FAST=1`` shrinks
+(default: the checkout's ``figures/`` folder, see :func:`hrl_teach.paths.default_figures_dir`)
+and returns a :class:`~hrl_teach.experiments.result.Reproduction`: the numbers behind the
+picture, the paper's claim and our verdict (the same sentence is printed under the figure),
+as every reproduction of the library does. The algorithms it calls live in
+:mod:`hrl_teach.tabular`. Sizes follow :func:`hrl_teach.budget.scaled`: ``HRL_TEACH_FAST=1`` shrinks
 the learning experiments.
 
 The rooms example (the paper's Fig. 2)
@@ -52,7 +53,8 @@ from matplotlib.patches import Circle
 from hrl_teach.budget import scaled
 from hrl_teach.envs.grid import GridMaze
 from hrl_teach.envs.render import plot_grid
-from hrl_teach.figures import FigureResult, save_figure
+from hrl_teach.experiments.result import Reproduction, checked
+from hrl_teach.figures import save_figure
 from hrl_teach.tabular.intra_option import intra_option_q_learning
 from hrl_teach.tabular.options import (
     CLASSIC_HALLWAYS,
@@ -65,6 +67,7 @@ from hrl_teach.tabular.options import (
 )
 from hrl_teach.tabular.planning import value_iteration
 from hrl_teach.tabular.smdp import smdp_q_learning
+from hrl_teach.verdict import Verdict
 
 __all__ = [
     "ALPHAS_FIG6",
@@ -73,7 +76,7 @@ __all__ = [
     "G2",
     "GAMMA",
     "START_FIG6",
-    "FigureResult",
+    "Reproduction",
     "figure_4_svi_primitive_vs_hallway",
     "figure_5_svi_goal_in_room",
     "figure_6_smdp_q_learning",
@@ -115,6 +118,11 @@ def _option_sets(env: GridMaze) -> dict[str, list]:
     return {"A": primitive, "H": hallway, "A∪H": primitive + hallway}
 
 
+def _ours(agrees: bool) -> str:
+    """The verdict's label as the claim text under the figure says it."""
+    return (Verdict.AGREES if agrees else Verdict.DIFFERS).label
+
+
 def _claim_text(figure: Figure, claim: str, y: float = 0.0) -> None:
     figure.text(0.5, y, claim, ha="center", va="top", fontsize=9, wrap=True)
 
@@ -154,7 +162,7 @@ def _svi(env: GridMaze, options: list, gamma: float, **kwargs):
 
 
 # =========================================================================== Fig. 4
-def figure_4_svi_primitive_vs_hallway(outdir: str | Path | None = None, *, gamma: float = GAMMA) -> FigureResult:
+def figure_4_svi_primitive_vs_hallway(outdir: str | Path | None = None, *, gamma: float = GAMMA) -> Reproduction:
     """SVI with the primitive options vs with the hallway options, goal G1 (the paper's Fig. 4).
 
     Top row: synchronous value iteration over A (= ordinary value iteration), sweeps 1–3
@@ -191,7 +199,7 @@ def figure_4_svi_primitive_vs_hallway(outdir: str | Path | None = None, *, gamma
     claim = (
         "Paper: with primitive actions values spread one cell per iteration; with hallway options room by room, "
         "the whole maze in two iterations. "
-        f"Ours: {'agrees' if agrees else 'DIFFERS'}: after k sweeps exactly the cells ≤ k moves from G1 have value "
+        f"Ours: {_ours(agrees)}: after k sweeps exactly the cells ≤ k moves from G1 have value "
         f"({reached_prim_2} states after 2 sweeps), with H all {reached_hall_2}; without slip H is exact after "
         f"2 sweeps, with slip 1/3 within {err_hall_2:.3f} of its fixed point (hallways loop back on themselves); "
         f"converged (|ΔV| < 1e-10) after {prim.n_iter} sweeps over A, {hall.n_iter} over H."
@@ -220,11 +228,11 @@ def figure_4_svi_primitive_vs_hallway(outdir: str | Path | None = None, *, gamma
         "deterministic_hallway_history": det_hall.history,
         "checks": checks,
     }
-    return FigureResult(path, claim, agrees, data=data)
+    return checked("sutton1999_fig4", claim, checks, path=path, data=data)
 
 
 # =========================================================================== Fig. 5
-def figure_5_svi_goal_in_room(outdir: str | Path | None = None, *, gamma: float = GAMMA) -> FigureResult:
+def figure_5_svi_goal_in_room(outdir: str | Path | None = None, *, gamma: float = GAMMA) -> Reproduction:
     """SVI with A∪H when the goal G2 lies inside a room (the paper's Fig. 5).
 
     The hallway options do not lead to G2, so the first sweeps progress mostly through
@@ -257,7 +265,7 @@ def figure_5_svi_goal_in_room(outdir: str | Path | None = None, *, gamma: float 
     claim = (
         "Paper: with A∪H and a goal inside a room, initial progress is due to the primitive actions, but by the "
         "third iteration room-to-room planning dominates and greatly accelerates planning. "
-        f"Ours: {'agrees' if agrees else 'DIFFERS'}: states with at least half their final value after sweeps "
+        f"Ours: {_ours(agrees)}: states with at least half their final value after sweeps "
         f"1–{n_show}: A {reach_a}, A∪H {reach_ah} (of {int(np.sum(prim.v > 1e-9))}); converged after "
         f"{prim.n_iter} sweeps over A, {both.n_iter} over A∪H."
     )
@@ -279,7 +287,7 @@ def figure_5_svi_goal_in_room(outdir: str | Path | None = None, *, gamma: float 
         "union_n_iter": both.n_iter,
         "checks": checks,
     }
-    return FigureResult(path, claim, agrees, data=data)
+    return checked("sutton1999_fig5", claim, checks, path=path, data=data)
 
 
 # =========================================================================== Fig. 6
@@ -309,7 +317,7 @@ def figure_6_smdp_q_learning(
     n_episodes: int | None = None,
     seed: int = 0,
     start: Any = START_FIG6,
-) -> FigureResult:
+) -> Reproduction:
     """SMDP Q-learning with option sets A, H, A∪H for goals G1 and G2 (the paper's Fig. 6).
 
     Steps per episode, averaged over ``n_runs`` runs (default 100, fast mode 4) of
@@ -360,7 +368,7 @@ def figure_6_smdp_q_learning(
     claim = (
         "Paper: multi-step options reach the goal much sooner, even in the first episodes; with G1 they keep an "
         "advantage over A throughout; with G2 H alone is worse than the others in the long run. "
-        f"Ours: {'agrees' if agrees else 'DIFFERS'}: mean steps in episodes 1–{first}: G1 {fmt('G1', early)}; "
+        f"Ours: {_ours(agrees)}: mean steps in episodes 1–{first}: G1 {fmt('G1', early)}; "
         f"G2 {fmt('G2', early)}; in the last {last}: G1 {fmt('G1', late)}; G2 {fmt('G2', late)}."
     )
     figure = Figure(figsize=(11.0, 4.8))
@@ -386,7 +394,7 @@ def figure_6_smdp_q_learning(
     _claim_text(figure, claim, y=0.09)
     path = save_figure(figure, outdir, "sutton1999_fig6_smdp_q_learning.png")
     data = {"curves": curves, "early": early, "late": late, "n_runs": n_runs, "checks": checks}
-    return FigureResult(path, claim, agrees, data=data)
+    return checked("sutton1999_fig6", claim, checks, path=path, data=data)
 
 
 # =========================================================================== Fig. 10
@@ -397,7 +405,7 @@ def figure_10_intra_option_values(
     n_episodes: int | None = None,
     alpha: float = 0.125,
     seed: int = 0,
-) -> FigureResult:
+) -> Reproduction:
     """Intra-option Q-learning of the eight hallway options from random actions, goal G1 (the paper's Fig. 10).
 
     The behaviour picks primitive actions uniformly at random; no option is ever
@@ -451,7 +459,7 @@ def figure_10_intra_option_values(
     claim = (
         "Paper: from random actions alone, never executing the options, intra-option Q-learning learns the "
         "values of all options; the greedy policy approaches the optimal value and G2's option values their "
-        f"true values. Ours: {'agrees' if agrees else 'DIFFERS'}: RMS error {rms_mean[0]:.3f} → {rms_mean[-1]:.4f}; "
+        f"true values. Ours: {_ours(agrees)}: RMS error {rms_mean[0]:.3f} → {rms_mean[-1]:.4f}; "
         f"greedy policy {greedy_mean[-1]:.4f} vs optimal {optimal:.4f}; G2: upper {g2_mean[-1, 0]:.3f} "
         f"(true {true_g2[0]:.3f}), left {g2_mean[-1, 1]:.3f} (true {true_g2[1]:.3f})."
     )
@@ -499,10 +507,10 @@ def figure_10_intra_option_values(
         "g2_true": true_g2,
         "checks": checks,
     }
-    return FigureResult(path, claim, agrees, data=data)
+    return checked("sutton1999_fig10", claim, checks, path=path, data=data)
 
 
-def make_all_figures(outdir: str | Path | None = None) -> list[FigureResult]:
+def make_all_figures(outdir: str | Path | None = None) -> list[Reproduction]:
     """Run every figure function of this module (sizes from :func:`hrl_teach.budget.scaled`)."""
     return [
         figure_4_svi_primitive_vs_hallway(outdir),

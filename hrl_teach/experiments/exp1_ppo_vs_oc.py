@@ -17,20 +17,23 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+from matplotlib.figure import Figure
 
 from hrl_teach.deep import MODEL_SIZES, PPOConfig, preset
 from hrl_teach.experiments.base import (
     Condition,
-    ExperimentResult,
+    Reproduction,
     Scale,
     default_scale,
     run_experiment,
     unless_all_capped,
 )
+from hrl_teach.experiments.plots import plot_convergence, title_experiment
 from hrl_teach.stats import claims_table, t_test
 
-__all__ = ["PAPER", "PAPER_MODEL_SIZES", "claims", "conditions", "paper_table", "run"]
+__all__ = ["PAPER", "PAPER_MODEL_SIZES", "claims", "conditions", "figure", "paper_table", "run"]
 
+NUMBER = 1
 NAME = "exp1_ppo_vs_oc"
 
 #: The paper's experiment-1 numbers (spec §9): mean over 5 seeds; p of the convergence-time t-test.
@@ -133,7 +136,26 @@ def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> ExperimentResult:
+def figure(result: Reproduction) -> Figure:
+    """Convergence time (top) and shortest path (bottom) of PPO V4 and Option-Critic, one column per maze.
+
+    Bars are our means over seeds with their 95 % t interval, dots the seeds, diamonds the paper's means.
+    """
+    main = result.agents[result.agents["size"].isin(["", "V4"])]
+    mazes = list(dict.fromkeys(main["maze"]))
+    fig = Figure(figsize=(4.5 * len(mazes) + 1, 7), layout="constrained")
+    axes = fig.subplots(2, len(mazes), squeeze=False)
+    for j, maze in enumerate(mazes):
+        paper = PAPER.set_index("maze").loc[maze]
+        mine = main[main["maze"] == maze]
+        conv = {"PPO": paper.ppo_convergence, "OC": paper.oc_convergence}
+        plot_convergence(mine, "algorithm", axes[0, j], paper=conv).set_title(maze)
+        path = {"PPO": paper.ppo_path, "OC": paper.oc_path}
+        plot_convergence(mine, "algorithm", axes[1, j], paper=path, column="best_length")
+    return title_experiment(fig, NUMBER, result.scale)
+
+
+def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> Reproduction:
     """Train every condition (resuming an interrupted run), test the claims, write the tables."""
     scale = scale or default_scale()
-    return run_experiment(NAME, conditions(scale), claims, paper_table, scale, out_dir, progress)
+    return run_experiment(NAME, conditions(scale), claims, paper_table, figure, scale, out_dir, progress)

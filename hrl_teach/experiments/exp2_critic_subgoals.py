@@ -14,10 +14,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+from matplotlib.figure import Figure
 
 from hrl_teach.experiments.base import (
     Condition,
-    ExperimentResult,
+    Reproduction,
     Scale,
     default_scale,
     run_experiment,
@@ -25,9 +26,11 @@ from hrl_teach.experiments.base import (
     variant_conditions,
     variant_table,
 )
+from hrl_teach.experiments.plots import plot_variants, title_experiment
 
-__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "paper_table", "run"]
+__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "figure", "paper_table", "run"]
 
+NUMBER = 2
 NAME = "exp2_critic_subgoals"
 MAZE = "four_rooms"
 VARIANTS = {"learned": {"termination": "learned"}, "every_step": {"termination": "every_step"}}
@@ -55,7 +58,13 @@ def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
     return variant_table(agents, PAPER)
 
 
-def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> ExperimentResult:
+def figure(result: Reproduction) -> Figure:
+    """Convergence time, shortest path and option length per variant, the paper's means as diamonds."""
+    fig = Figure(figsize=(14, 4.2), layout="constrained")
+    return title_experiment(plot_variants(result.agents, PAPER, fig), NUMBER, result.scale)
+
+
+def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> Reproduction:
     """Train both variants (resuming an interrupted run), test the claims, write the tables."""
     scale = scale or default_scale()
-    return run_experiment(NAME, conditions(scale), claims, paper_table, scale, out_dir, progress)
+    return run_experiment(NAME, conditions(scale), claims, paper_table, figure, scale, out_dir, progress)

@@ -15,20 +15,23 @@ from __future__ import annotations
 from pathlib import Path
 
 import pandas as pd
+from matplotlib.figure import Figure
 
 from hrl_teach.deep import preset
 from hrl_teach.experiments.base import (
     Condition,
-    ExperimentResult,
+    Reproduction,
     Scale,
     default_scale,
     run_experiment,
     unless_all_capped,
 )
+from hrl_teach.experiments.plots import plot_xi_sweep, title_experiment
 from hrl_teach.stats import claims_table, one_way_anova
 
-__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "paper_table", "run"]
+__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "figure", "paper_table", "run"]
 
+NUMBER = 4
 NAME = "exp4_termination_sweep"
 MAZE = "four_rooms"
 
@@ -57,6 +60,9 @@ _METRICS = (
     ("mean_option_length", "option_length", "ξ changes the average option length", "average option length (steps)"),
     ("best_length", "path", "ξ changes the shortest path", "shortest path (steps)"),
 )
+
+#: The figure's panels: option length first (it separates the values of ξ soonest).
+_PANELS = (_METRICS[1], _METRICS[0], _METRICS[2])
 
 
 def conditions(scale: Scale) -> list[Condition]:
@@ -94,7 +100,16 @@ def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> ExperimentResult:
+def figure(result: Reproduction) -> Figure:
+    """Option length, convergence time and shortest path against ξ: ours (mean ± CI, seeds) beside the paper's line."""
+    fig = Figure(figsize=(15, 4.2), layout="constrained")
+    axes = fig.subplots(1, 3, squeeze=False)[0]
+    for ax, (column, paper_column, _, _) in zip(axes, _PANELS, strict=True):
+        plot_xi_sweep(result.agents, PAPER, ax, column=column, paper_column=paper_column)
+    return title_experiment(fig, NUMBER, result.scale)
+
+
+def run(scale: Scale | None = None, out_dir: str | Path | None = None, *, progress: bool = True) -> Reproduction:
     """Train the sweep (resuming an interrupted run), run the ANOVAs, write the tables."""
     scale = scale or default_scale()
-    return run_experiment(NAME, conditions(scale), claims, paper_table, scale, out_dir, progress)
+    return run_experiment(NAME, conditions(scale), claims, paper_table, figure, scale, out_dir, progress)

@@ -5,7 +5,9 @@
 * :func:`plot_convergence`: one bar per condition of an experiment (mean over seeds, its
   confidence interval, the seeds as dots), the paper's mean beside it;
 * :func:`plot_xi_sweep`: a metric against the termination regulariser ξ (experiment 4),
-  ours beside the paper's line.
+  ours beside the paper's line;
+* :func:`plot_variants`, :func:`title_experiment`: pieces of the experiments' own figures
+  (each experiment module draws its figure with a ``figure(result)`` function).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-__all__ = ["plot_convergence", "plot_experiment", "plot_learning_curves", "plot_xi_sweep"]
+__all__ = ["plot_convergence", "plot_learning_curves", "plot_variants", "plot_xi_sweep", "title_experiment"]
 
 
 def _step_column(episodes: pd.DataFrame) -> str:
@@ -276,50 +278,22 @@ def plot_xi_sweep(
     return ax
 
 
-def plot_experiment(result: Any) -> Figure:
-    """The summary figure of one experiment's result (what ``hrl-teach experiment`` saves as ``summary.png``).
+def plot_variants(agents: pd.DataFrame, paper: pd.DataFrame, figure: Figure) -> Figure:
+    """Three panels of an experiment that compares variants (2 and 3): convergence time, shortest path, option length.
 
-    Experiment 1: convergence time and shortest path per algorithm, one column per maze;
-    experiments 2 and 3: convergence time, shortest path and option length per variant;
-    experiment 4: option length, convergence time and shortest path against ξ. The paper's
-    means are the markers beside our bars (its lines, for ξ).
+    ``agents`` has a ``variant`` column; ``paper`` is indexed by variant with columns ``convergence`` and
+    ``path`` (the experiment's ``PAPER``), drawn as diamonds beside our bars.
     """
-    import matplotlib.pyplot as plt
+    axes = figure.subplots(1, 3, squeeze=False)[0]
+    plot_convergence(agents, "variant", axes[0], paper=paper["convergence"].to_dict())
+    plot_convergence(agents, "variant", axes[1], paper=paper["path"].to_dict(), column="best_length")
+    plot_convergence(agents, "variant", axes[2], column="mean_option_length")
+    return figure
 
-    from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
 
-    number = next((n for n, (module, _) in EXPERIMENTS.items() if module.endswith(result.name)), None)
-    if number is None:
-        raise ValueError(f"{result.name!r} is not one of the paper's experiments ({sorted(EXPERIMENTS)})")
-    module, agents = get_experiment(number), result.agents
-    title = (
-        f"Experiment {number}: {EXPERIMENTS[number][1]} ({result.scale.name} scale, {len(result.scale.seeds)} seeds)"
-    )
-    if number == 1:
-        main = agents[agents["size"].isin(["", "V4"])]
-        mazes = list(dict.fromkeys(main["maze"]))
-        fig, axes = plt.subplots(2, len(mazes), figsize=(4.5 * len(mazes) + 1, 7), squeeze=False, layout="constrained")
-        for j, maze in enumerate(mazes):
-            paper = module.PAPER.set_index("maze").loc[maze]
-            mine = main[main["maze"] == maze]
-            conv = {"PPO": paper.ppo_convergence, "OC": paper.oc_convergence}
-            plot_convergence(mine, "algorithm", axes[0, j], paper=conv).set_title(maze)
-            plot_convergence(
-                mine, "algorithm", axes[1, j], paper={"PPO": paper.ppo_path, "OC": paper.oc_path}, column="best_length"
-            )
-    elif number in (2, 3):
-        fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), squeeze=False, layout="constrained")
-        plot_convergence(agents, "variant", axes[0, 0], paper=module.PAPER["convergence"].to_dict())
-        plot_convergence(agents, "variant", axes[0, 1], paper=module.PAPER["path"].to_dict(), column="best_length")
-        plot_convergence(agents, "variant", axes[0, 2], column="mean_option_length")
-    else:
-        fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), squeeze=False, layout="constrained")
-        panels = (
-            ("mean_option_length", "option_length"),
-            ("convergence_steps", "convergence"),
-            ("best_length", "path"),
-        )
-        for ax, (column, paper_column) in zip(axes[0], panels, strict=True):
-            plot_xi_sweep(agents, module.PAPER, ax, column=column, paper_column=paper_column)
-    fig.suptitle(title)
-    return fig
+def title_experiment(figure: Figure, number: int, scale: Any) -> Figure:
+    """The experiment's title over ``figure``: its number, its question, the scale and the seeds."""
+    from hrl_teach.experiments.paper import EXPERIMENTS
+
+    figure.suptitle(f"Experiment {number}: {EXPERIMENTS[number][1]} ({scale.name} scale, {len(scale.seeds)} seeds)")
+    return figure
