@@ -423,6 +423,9 @@ def build_parser() -> argparse.ArgumentParser:
     homework = sub.add_parser("homework", help="check or grade exercises (python -m hrl_teach.homework)")
     homework.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of python -m hrl_teach.homework")
     homework.set_defaults(func=_cmd_homework)
+    from hrl_teach.course.cli import add_course_parser
+
+    add_course_parser(sub)  # hrl-teach course release|build|check (hrl_teach/course/cli.py)
     return parser
 
 

@@ -113,6 +113,25 @@ def execute(
     return nb
 
 
+def save_executed(done: nbformat.NotebookNode, path: Path) -> None:
+    """With ``HRL_TEACH_EXECUTED=DIR``, keep the executed notebook as ``DIR/<folder>/<name>`` (the course site's input).
+
+    The probe cell is removed and the notebook's own kernelspec restored, so its cells are those of
+    ``path``: ``hrl-teach course build --executed DIR`` refuses a copy whose cells differ.
+    """
+    folder = os.environ.get("HRL_TEACH_EXECUTED")
+    if not folder:
+        return
+    nb = nbformat.from_dict(json.loads(json.dumps(done)))
+    nb.cells.pop(0)
+    original = nbformat.read(path, as_version=4)
+    if "kernelspec" in original.metadata:
+        nb.metadata["kernelspec"] = original.metadata["kernelspec"]
+    target = Path(folder) / path.parent.name / path.name
+    target.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, target)
+
+
 def check_results(nb: nbformat.NotebookNode) -> list[str]:
     """The text of every CheckResult the notebook displayed (they start with ✓ or ✗)."""
     texts = []
@@ -159,6 +178,8 @@ def test_notebook_runs_top_to_bottom(path: Path, mode: str, kernel_specs: Kernel
             pytest.skip("no exercises")
         nb = solved(nb)
     done = execute(nb, kernel_specs, f"{path.name} ({mode})")
+    if mode == "shipped":
+        save_executed(done, path)
     results = check_results(done)
     assert len(results) == len(names), f"expected one displayed check per exercise {names}, found {results}"
     for name, text in zip(names, results, strict=True):
@@ -193,6 +214,7 @@ def test_chapter_runs_top_to_bottom(path: Path, kernel_specs: KernelSpecManager,
     monkeypatch.setenv("HRL_TEACH_RESULTS", str(tmp_path))  # trains what it shows, whatever results/ holds
     nb = nbformat.read(path, as_version=4)
     done = execute(nb, kernel_specs, path.name, cwd=CHAPTER_DIR, timeout=CHAPTER_CELL_TIMEOUT)
+    save_executed(done, path)
     assert list(tmp_path.glob("*-fast/*/checkpoint.pt")), f"{path.name} did not train into HRL_TEACH_RESULTS"
     images = sum("image/png" in out.get("data", {}) for cell in done.cells for out in cell.get("outputs", []))
     assert images >= 2, f"{path.name}: expected its figures, found {images} images"
