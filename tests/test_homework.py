@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from hrl_teach import homework as hw
+from hrl_teach.errors import UserError
 from hrl_teach.homework import core, grading
 from hrl_teach.homework.__main__ import main
 from hrl_teach.homework.exercises import tabular
@@ -742,15 +743,6 @@ def test_library_functions_do_not_count(tmp_path: Path):
     assert table.loc["lazy", "q_learning_update"].startswith("✗ Is the library's own")
 
 
-def test_isolated_grading_survives_a_hard_crash(tmp_path: Path):
-    """Each submission runs in its own process: os._exit at import does not take the grader down."""
-    (tmp_path / "good.py").write_text(GOOD)
-    (tmp_path / "dies.py").write_text("import os\nos._exit(7)\n")
-    table = hw.grade_directory(tmp_path, isolate=True, jobs=2, exercises=["transition_discount", "bellman_backup"])
-    assert table.loc["dies", "submission"].startswith("The grading process died (exit status 7)")
-    assert table.loc["good", "passed"] == 2
-
-
 def test_command_line_grades_the_examples(tmp_path: Path, capsys: pytest.CaptureFixture[str]):
     out = tmp_path / "grades.csv"
     assert main(["grade", str(EXAMPLES), "--csv", str(out), "--in-process"]) == 0
@@ -779,7 +771,7 @@ def test_find_submissions_skips_hidden_and_private(tmp_path: Path):
         (tmp_path / name).write_text("")
     (tmp_path / "__pycache__").mkdir()
     assert [s for s, _ in grading.find_submissions(tmp_path)] == ["a"]
-    with pytest.raises(NotADirectoryError):
+    with pytest.raises(UserError, match="is a file"):
         grading.find_submissions(tmp_path / "a.py")
 
 

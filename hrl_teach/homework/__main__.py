@@ -11,7 +11,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -27,10 +26,21 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _limits(args: argparse.Namespace):
+    from hrl_teach.homework.sandbox import Limits
+
+    return Limits(memory_mb=args.memory_mb)
+
+
 def _cmd_check(args: argparse.Namespace) -> int:
+    from hrl_teach.errors import UserError
     from hrl_teach.homework.grading import grade_submission
 
-    records = grade_submission(args.path, exercises=args.exercise or None, time_limit=args.time_limit)
+    if not Path(args.path).exists():
+        raise UserError(f"{args.path}: no such file or folder; give a .py file, a notebook or a solutions.py folder")
+    records = grade_submission(
+        args.path, exercises=args.exercise or None, time_limit=args.time_limit, limits=_limits(args)
+    )
     if not any(r["exercise"] is not None or r["status"] == "load_error" for r in records):
         print(f"{args.path}: no function named like an exercise (see `list`)", file=sys.stderr)
         return 1
@@ -43,8 +53,9 @@ def _cmd_check(args: argparse.Namespace) -> int:
 def _cmd_grade(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from hrl_teach.homework.grading import grade_directory
+    from hrl_teach.homework.grading import grade_directory, write_table
 
+    hidden = [Path(args.csv).resolve().parent] if args.csv else []
     table = grade_directory(
         args.directory,
         exercises=args.exercise or None,
@@ -52,7 +63,10 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         time_limit=args.time_limit,
         long=args.long,
+        limits=_limits(args),
+        hidden=hidden,
     )
+    print(f"isolation: {table.attrs.get('isolation', 'none')} (see examples/grading/README.md)\n")
     if args.long:
         for r in table.to_dict("records"):
             mark = "✓" if r["passed"] else "✗"
@@ -60,7 +74,7 @@ def _cmd_grade(args: argparse.Namespace) -> int:
     else:
         _print_compact(table, pd)
     if args.csv:
-        table.to_csv(args.csv, index=not args.long)
+        write_table(table, args.csv, index=not args.long)
         print(f"\nwrote {args.csv}")
     return 0
 
@@ -83,17 +97,6 @@ def _print_compact(table, pd) -> None:
             print(f"  {student:<{width}}  {where}: {text}")
 
 
-def _cmd_grade_one(args: argparse.Namespace) -> int:
-    """Internal: grade one submission and write its records as JSON (used by the isolated grader)."""
-    from hrl_teach.homework.grading import grade_submission
-
-    records = grade_submission(
-        args.path, student=args.student, exercises=args.exercise or None, time_limit=args.time_limit
-    )
-    Path(args.json_out).write_text(json.dumps(records), encoding="utf-8")
-    return 0
-
-
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m hrl_teach.homework", description=__doc__.split("\n", 1)[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -103,6 +106,9 @@ def _parser() -> argparse.ArgumentParser:
     def common(p: argparse.ArgumentParser) -> None:
         p.add_argument("--exercise", "-e", action="append", help="check only this exercise (repeatable)")
         p.add_argument("--time-limit", type=float, default=None, help="seconds per call of a student's function")
+        p.add_argument(
+            "--memory-mb", type=int, default=2048, help="address space of each sandboxed submission, MiB (default 2048)"
+        )
 
     p = sub.add_parser("check", help="check one submission and print the full messages")
     p.add_argument("path", help="a .py file, a notebook, or a directory with solutions.py")
@@ -114,22 +120,25 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", help="also write the table to this CSV file")
     p.add_argument("--long", action="store_true", help="one row per student × exercise, with the full messages")
     p.add_argument("--jobs", "-j", type=int, default=None, help="submissions graded at once (default: up to 4)")
-    p.add_argument("--in-process", action="store_true", help="grade in this process (faster, not isolated)")
+    p.add_argument(
+        "--in-process", action="store_true", help="trusted code only: run submissions in this process, not sandboxed"
+    )
     common(p)
     p.set_defaults(func=_cmd_grade)
 
-    p = sub.add_parser("_grade-one")  # internal
-    p.add_argument("path")
-    p.add_argument("--student", required=True)
-    p.add_argument("--json-out", required=True)
-    common(p)
-    p.set_defaults(func=_cmd_grade_one)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command; bad input (a missing folder, an empty one) is one line on stderr and exit status 2."""
+    from hrl_teach.errors import UserError
+
     args = _parser().parse_args(argv)
-    return args.func(args)
+    try:
+        return args.func(args)
+    except UserError as exc:
+        print(f"python -m hrl_teach.homework: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -68,6 +68,7 @@ __all__ = [
     "Mismatch",
     "Run",
     "assert_passes",
+    "call_repeatedly",
     "check",
     "exercise_names",
     "get_exercise",
@@ -424,6 +425,14 @@ def student_trace(exc: BaseException) -> str:
     return "".join(lines).rstrip()
 
 
+def call_repeatedly(fn: Callable[..., Any], args: Sequence[Any], n: int) -> list[Any]:
+    """``[fn(*args) for _ in range(n)]``, the same argument objects each time (one round trip for a sandboxed fn)."""
+    many = getattr(fn, "call_many", None)
+    if many is not None:
+        return list(many(args, n))
+    return [fn(*args) for _ in range(n)]
+
+
 def run_function(fn: Callable[..., Any], case: Case, limit: float | None = None) -> Run:
     """Call ``fn`` on deep copies of ``case``'s arguments; record its return value, arguments and error."""
     args = copy.deepcopy(dict(case.kwargs))
@@ -434,7 +443,8 @@ def run_function(fn: Callable[..., Any], case: Case, limit: float | None = None)
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # a student's code may raise anything, SystemExit included
-        return Run(args=args, error=exc, trace=student_trace(exc), seconds=time.perf_counter() - start)
+        trace = getattr(exc, "student_trace", None) or student_trace(exc)  # a sandboxed call brings its own
+        return Run(args=args, error=exc, trace=trace, seconds=time.perf_counter() - start)
     return Run(value=value, args=args, seconds=time.perf_counter() - start)
 
 
@@ -456,6 +466,13 @@ def run_with_gradients(
     """
     import torch
 
+    remote = getattr(fn, "call_with_gradients", None)
+    if remote is not None:  # a sandboxed function: the child computes the gradients, this process averages ties
+        run = remote(copy.deepcopy(dict(case.kwargs)), list(names), limit)
+        for name in tie_invariant if run.error is None and run.gradients else ():
+            grad = torch.as_tensor(run.gradients[name])
+            run.gradients[name] = _tie_invariant(grad, _as_tensor(run.args[name])).numpy().astype(float)
+        return run
     run = run_function(fn, case, limit)
     if run.error is not None:
         return run
@@ -480,6 +497,12 @@ def run_with_gradients(
             grad = _tie_invariant(grad, x)
         run.gradients[name] = grad.cpu().numpy().astype(float)
     return run
+
+
+def _as_tensor(x: Any) -> Any:
+    import torch
+
+    return x.detach().double() if isinstance(x, torch.Tensor) else torch.as_tensor(np.asarray(x, dtype=float))
 
 
 def _tie_invariant(grad: Any, x: Any) -> Any:

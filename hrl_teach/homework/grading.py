@@ -7,13 +7,19 @@ A *submission* is one of
   or with exactly one notebook;
 * a notebook ``carol.ipynb``: its ``import`` statements and top-level ``def``/``class``
   statements are taken from every code cell (nothing else runs, so training cells cost
-  nothing; a cell that does not parse is reported and skipped).
+  nothing; a cell that does not parse is reported and skipped). The cells are read as
+  text here; even their ``def`` defaults and decorators run only in the sandbox.
 
 It defines functions named like exercises (``q_learning_update``, …); each one found is
-checked with :func:`hrl_teach.homework.check`. A submission that does not load (syntax
-error, an exception at import, ``sys.exit``) is reported in its own row, and grading goes
-on. By default each submission is graded in a fresh Python process (``isolate=True``), so
-an infinite loop, a crash or a student's monkey-patching cannot touch the others.
+checked with :func:`hrl_teach.homework.check`. By default (``isolate=True``) each submission
+runs in its own sandboxed child process (:mod:`hrl_teach.homework.sandbox`): the grader
+sends each case's inputs, the child sends back only what the function returned and what it
+did to its arguments, and the grader compares those with its own reference and writes every
+verdict; nothing the submission prints or writes becomes a mark. A function that is, wraps
+or calls the library's code (``hrl_teach``) is flagged ``not_own``, found in its source
+(:mod:`hrl_teach.homework.provenance`) and, in the sandbox, by ``hrl_teach`` being a stub
+that raises when used. A submission that does not load (syntax error, an exception at
+import, ``sys.exit``, a crash) is reported in its own row, and grading goes on.
 """
 
 from __future__ import annotations
@@ -25,7 +31,6 @@ import io
 import json
 import os
 import re
-import subprocess
 import sys
 import tempfile
 import traceback
@@ -37,7 +42,8 @@ from typing import Any
 
 import pandas as pd
 
-from hrl_teach.homework.core import CheckTimeout, check, exercise_names, time_limit
+from hrl_teach.errors import UserError
+from hrl_teach.homework.core import DEFAULT_TIME_LIMIT, CheckTimeout, check, exercise_names, get_exercise, time_limit
 
 __all__ = [
     "Submission",
@@ -45,15 +51,18 @@ __all__ = [
     "grade_directory",
     "grade_submission",
     "load_submission",
+    "read_submission",
     "wide_table",
+    "write_table",
 ]
 
 #: Seconds a submission may take to load (its module-level code).
 LOAD_TIME_LIMIT = 60.0
-#: Seconds one isolated grading process may take in all.
-PROCESS_TIME_LIMIT = 600.0
+#: Largest submission read (bytes, all its files together).
+MAX_SUBMISSION_BYTES = 10 << 20
 _CELL_WIDTH = 48
 _COUNTER = iter(range(1, 1 << 62))
+_MODULE = "solutions.py"
 
 
 @dataclass
@@ -75,15 +84,37 @@ class Submission:
         return {n: self.namespace[n] for n in names if callable(self.namespace.get(n))}
 
 
-# =========================================================================== finding and loading
+@dataclass
+class SubmissionFiles:
+    """A submission as text and bytes, read without running any of it: what the sandbox gets."""
+
+    student: str
+    path: Path
+    files: dict[str, bytes] = field(default_factory=dict)
+    """Relative path → content; the module to load is ``solutions.py``."""
+    source: str = ""
+    """The text of ``solutions.py`` (for a notebook: its imports and definitions)."""
+    error: str | None = None
+    warnings: list[str] = field(default_factory=list)
+
+
+# =========================================================================== finding and reading
 def find_submissions(directory: str | os.PathLike[str]) -> list[tuple[str, Path]]:
     """``(student, path)`` of every submission in ``directory``, sorted by student.
 
     Files and folders whose names start with ``.`` or ``_`` are skipped, as are READMEs.
+    Raises :class:`~hrl_teach.errors.UserError` when ``directory`` is missing, is a file, or
+    holds no submission.
     """
-    root = Path(directory).resolve()
+    root = Path(directory).expanduser()
+    if not root.exists():
+        raise UserError(f"{directory}: no such folder; give the folder holding one .py, .ipynb or folder per student")
     if not root.is_dir():
-        raise NotADirectoryError(f"{root} is not a directory of submissions")
+        raise UserError(
+            f"{directory} is a file, not a folder of submissions; grade a folder, or check one file with "
+            f"`python -m hrl_teach.homework check {directory}`"
+        )
+    root = root.resolve()
     found = []
     for entry in sorted(root.iterdir()):
         if entry.name.startswith((".", "_")):
@@ -92,6 +123,10 @@ def find_submissions(directory: str | os.PathLike[str]) -> list[tuple[str, Path]
             found.append((entry.stem, entry))
         elif entry.is_dir():
             found.append((entry.name, entry))
+    if not found:
+        raise UserError(
+            f"{directory} holds no submission (no .py or .ipynb file and no folder); put one per student in it"
+        )
     return found
 
 
@@ -102,9 +137,13 @@ def _trace_in(exc: BaseException, path: Path) -> str:
     return text.strip()
 
 
+def _syntax_text(exc: SyntaxError, name: str) -> str:
+    return f"{type(exc).__name__}: {exc.msg} (line {exc.lineno} of {name})."
+
+
 def _error_text(exc: BaseException, where: Path) -> str:
     if isinstance(exc, SyntaxError):
-        return f"{type(exc).__name__}: {exc.msg} (line {exc.lineno} of {Path(exc.filename or where).name})."
+        return _syntax_text(exc, Path(exc.filename or where).name)
     if isinstance(exc, SystemExit):
         return f"Called sys.exit({exc.code!r}) while loading."
     if isinstance(exc, CheckTimeout):
@@ -113,14 +152,18 @@ def _error_text(exc: BaseException, where: Path) -> str:
 
 
 def _notebook_source(path: Path) -> tuple[str, list[str]]:
-    """Imports and top-level definitions of a notebook's code cells, and the cells that did not parse."""
-    notebook = json.loads(path.read_text(encoding="utf-8"))
+    """Imports and top-level definitions of a notebook's code cells (read as text: nothing runs), and bad cells."""
+    try:
+        notebook = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"{path.name} is not a notebook (not JSON: {exc}); submit the .ipynb Jupyter saves") from None
     keep: list[str] = []
     warnings = []
-    code_cells = [c for c in notebook.get("cells", []) if c.get("cell_type") == "code"]
+    cells = notebook.get("cells", []) if isinstance(notebook, dict) else []
+    code_cells = [c for c in cells if isinstance(c, dict) and c.get("cell_type") == "code"]
     for number, cell in enumerate(code_cells, start=1):
         source = cell.get("source", "")
-        source = "".join(source) if isinstance(source, list) else source
+        source = "".join(str(s) for s in source) if isinstance(source, list) else str(source)
         lines = ["" if line.lstrip().startswith(("%", "!")) else line for line in source.splitlines()]
         text = "\n".join(lines)
         try:
@@ -152,10 +195,59 @@ def _module_file(path: Path) -> tuple[Path | None, str | None]:
     return None, f"No solutions.py (or single notebook) in {path.name}/; found {listing}."
 
 
-def load_submission(path: str | os.PathLike[str], *, student: str | None = None) -> Submission:
-    """Load one submission (a ``.py`` file, a notebook, or a directory with ``solutions.py``) in this process.
+def _helper_files(folder: Path) -> dict[str, bytes]:
+    """The regular ``.py`` files under a submission folder (no links, nothing hidden), by relative path."""
+    files: dict[str, bytes] = {}
+    total = 0
+    for dirpath, dirnames, filenames in os.walk(folder, followlinks=False):
+        dirnames[:] = sorted(d for d in dirnames if not d.startswith((".", "__")))
+        for name in sorted(filenames):
+            full = Path(dirpath) / name
+            if name.startswith(".") or full.suffix != ".py" or full.is_symlink() or not full.is_file():
+                continue
+            data = full.read_bytes()
+            total += len(data)
+            if total > MAX_SUBMISSION_BYTES:
+                raise UserError(f"{folder.name}/ holds more than {MAX_SUBMISSION_BYTES >> 20} MiB of Python files")
+            files[str(full.relative_to(folder))] = data
+    return files
 
-    Never raises for the student's code: a failure to load is ``Submission.error``.
+
+def read_submission(path: str | os.PathLike[str], *, student: str | None = None) -> SubmissionFiles:
+    """Read one submission as text (nothing of it runs): its files and module source, or why it cannot be read."""
+    path = Path(path).resolve()
+    sub = SubmissionFiles(student or path.stem, path)
+    file, problem = _module_file(path)
+    if file is None:
+        sub.error = problem
+        return sub
+    try:
+        if file.is_symlink() or file.stat().st_size > MAX_SUBMISSION_BYTES:
+            sub.error = f"{file.name} is a link or larger than {MAX_SUBMISSION_BYTES >> 20} MiB; submit a plain file."
+            return sub
+        if path.is_dir():
+            sub.files = _helper_files(path)
+        if file.suffix == ".ipynb":
+            sub.source, sub.warnings = _notebook_source(file)
+        else:
+            sub.source = file.read_text(encoding="utf-8")
+        ast.parse(sub.source, filename=file.name)
+    except SyntaxError as exc:
+        sub.error = _syntax_text(exc, file.name)
+        return sub
+    except (UserError, UnicodeDecodeError, OSError, ValueError) as exc:
+        sub.error = f"Cannot read {file.name}: {exc}"
+        return sub
+    sub.files[_MODULE] = sub.source.encode("utf-8")
+    return sub
+
+
+def load_submission(path: str | os.PathLike[str], *, student: str | None = None) -> Submission:
+    """Load one submission (a ``.py`` file, a notebook, or a directory with ``solutions.py``) *in this process*.
+
+    Its code runs with this process's rights: only for trusted code (a student's own tests);
+    the grader runs submissions in the sandbox instead. Never raises for the student's code:
+    a failure to load is ``Submission.error``.
     """
     path = Path(path).resolve()
     sub = Submission(student or path.stem, path)
@@ -211,24 +303,13 @@ def _record(student: str, exercise: str | None, status: str, summary: str, messa
     }
 
 
-def grade_submission(
-    path: str | os.PathLike[str],
-    *,
-    student: str | None = None,
-    exercises: Sequence[str] | None = None,
-    time_limit: float | None = None,
-) -> list[dict[str, Any]]:
-    """Load one submission in this process and check every exercise it defines; one record per exercise.
+def _library_record(student: str, name: str, why: str) -> dict[str, Any]:
+    text = f"Not the submission's own code: `{name}` {why}. Write the exercise yourself; it is not graded."
+    return _record(student, name, "not_own", text.split(". ", 1)[0] + ".", text)
 
-    A record has ``student, exercise, status, passed, diagnostic, summary, message``;
-    ``exercise`` is ``None`` in the record of a submission that did not load, and
-    ``status`` is ``"load_error"`` there, ``"warning"`` for a skipped notebook cell.
-    """
-    sub = load_submission(path, student=student)
-    if sub.error is not None:
-        return [_record(sub.student, None, "load_error", sub.error.split("\n", 1)[0], sub.error)]
-    records = [_record(sub.student, None, "warning", w) for w in sub.warnings]
-    names = list(exercises) if exercises is not None else exercise_names()
+
+def _check_in_process(sub: Submission, names: Sequence[str], time_limit: float | None) -> list[dict[str, Any]]:
+    records = []
     for name, fn in sub.functions(names).items():
         module = getattr(fn, "__module__", "") or ""
         if module == "hrl_teach" or module.startswith("hrl_teach."):
@@ -242,28 +323,102 @@ def grade_submission(
     return records
 
 
-def _grade_isolated(
-    student: str, path: Path, exercises: Sequence[str] | None, time_limit: float | None
+def _load_text(report: dict[str, Any]) -> str:
+    """The child's report of a failed load, as the grading table shows it."""
+    error = report.get("error") if isinstance(report.get("error"), dict) else {}
+    kind, message = str(error.get("type", "Exception")), str(error.get("message", ""))
+    if kind == "SystemExit" or message.startswith("called sys.exit("):
+        return f"C{message[1:]} while loading."
+    if kind == "CheckTimeout":
+        return f"Loading took too long: {message}."
+    if kind == "LibraryNotAvailable":
+        return f"Uses the library while loading: {message}."
+    return f"Raised {kind} while loading: {message}\n{error.get('trace', '')}".strip()
+
+
+def _check_in_sandbox(
+    files: SubmissionFiles, names: Sequence[str], time_limit: float | None, limits: Any, hidden: Sequence[Path]
 ) -> list[dict[str, Any]]:
-    """:func:`grade_submission` in a fresh interpreter; a crash or time-out becomes a record."""
-    with tempfile.TemporaryDirectory(prefix="hrl_teach_grade_") as tmp:
-        out = Path(tmp) / "records.json"
-        cmd = [sys.executable, "-m", "hrl_teach.homework", "_grade-one", str(path), "--student", student]
-        cmd += ["--json-out", str(out)]
-        if time_limit is not None:
-            cmd += ["--time-limit", str(time_limit)]
-        for name in exercises or ():
-            cmd += ["--exercise", name]
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, timeout=PROCESS_TIME_LIMIT, cwd=tmp)
-        except subprocess.TimeoutExpired:
-            text = f"Grading took longer than {PROCESS_TIME_LIMIT:g} s in all and was stopped."
-            return [_record(student, None, "load_error", text)]
-        if out.exists():
-            return json.loads(out.read_text(encoding="utf-8"))
-        last = (proc.stderr.strip().splitlines() or [f"exit status {proc.returncode}"])[-1]
-        text = f"The grading process died (exit status {proc.returncode}): {last}"
-        return [_record(student, None, "load_error", text, f"{text}\n{proc.stderr[-2000:]}")]
+    from hrl_teach.homework.provenance import library_use
+    from hrl_teach.homework.sandbox import Sandbox, SandboxDied
+
+    student = files.student
+    flagged = library_use(files.source, names)
+    records: list[dict[str, Any]] = []
+    box: Sandbox | None = None
+    try:
+        todo: list[str] | None = None
+        while True:
+            try:
+                box = Sandbox(files.files, _MODULE, limits=limits, hidden=hidden)
+                box.start()
+                reply = box.load(names)
+            except (SandboxDied, CheckTimeout) as exc:
+                return [*records, _record(student, None, "load_error", f"The submission's process died: {exc}.")]
+            if not reply.get("ok"):
+                text = _load_text(reply)
+                return [*records, _record(student, None, "load_error", text.split("\n", 1)[0], text)]
+            if todo is None:
+                todo = [n for n in names if n in box.functions]
+            while todo:
+                name = todo.pop(0)
+                if name in flagged or box.functions[name].get("library"):
+                    why = flagged.get(name, "uses hrl_teach (found in its compiled code)")
+                    records.append(_library_record(student, name, why.removeprefix("is ").removeprefix("calls ")))
+                    continue
+                fn = box.function(name)
+                fn.time_limit = DEFAULT_TIME_LIMIT if time_limit is None else time_limit
+                result = check(fn, name, time_limit=time_limit)
+                if fn.library_calls:
+                    records.append(_library_record(student, name, "called hrl_teach while being graded"))
+                else:
+                    records.append(
+                        _record(student, name, result.status, result.summary, result.message, result.diagnostic)
+                    )
+                if not box.alive:  # a time-out or a crash: the next exercise gets a fresh process
+                    box.close()
+                    break
+            if not todo:
+                return records
+    finally:
+        if box is not None:
+            box.close()
+
+
+def grade_submission(
+    path: str | os.PathLike[str],
+    *,
+    student: str | None = None,
+    exercises: Sequence[str] | None = None,
+    time_limit: float | None = None,
+    isolate: bool = True,
+    limits: Any = None,
+    hidden: Sequence[str | os.PathLike[str]] = (),
+) -> list[dict[str, Any]]:
+    """Check every exercise one submission defines; one record per exercise.
+
+    ``isolate=True`` (the default) runs the submission in a sandbox
+    (:mod:`hrl_teach.homework.sandbox`, with ``limits``, a
+    :class:`~hrl_teach.homework.sandbox.Limits`), ``hidden`` naming more paths to keep out
+    of its reach; ``isolate=False`` loads it into this process (trusted code only).
+    A record has ``student, exercise, status, passed, diagnostic, summary, message``;
+    ``exercise`` is ``None`` in the record of a submission that did not load, and
+    ``status`` is ``"load_error"`` there, ``"warning"`` for a skipped notebook cell,
+    ``"not_own"`` for a function that is, wraps or calls the library's.
+    """
+    names = list(exercises) if exercises is not None else exercise_names()
+    if not isolate:
+        sub = load_submission(path, student=student)
+        if sub.error is not None:
+            return [_record(sub.student, None, "load_error", sub.error.split("\n", 1)[0], sub.error)]
+        warnings = [_record(sub.student, None, "warning", w) for w in sub.warnings]
+        return [*warnings, *_check_in_process(sub, names, time_limit)]
+    files = read_submission(path, student=student)
+    if files.error is not None:
+        return [_record(files.student, None, "load_error", files.error.split("\n", 1)[0], files.error)]
+    warnings = [_record(files.student, None, "warning", w) for w in files.warnings]
+    where = [Path(path).resolve().parent, *(Path(h) for h in hidden)]
+    return [*warnings, *_check_in_sandbox(files, names, time_limit, limits, where)]
 
 
 def _cell(record: dict[str, Any] | None) -> str:
@@ -279,11 +434,20 @@ def _cell(record: dict[str, Any] | None) -> str:
 
 
 def wide_table(
-    records: pd.DataFrame | Sequence[dict[str, Any]], exercises: Sequence[str] | None = None
+    records: pd.DataFrame | Sequence[dict[str, Any]],
+    exercises: Sequence[str] | None = None,
+    students: Sequence[str] = (),
 ) -> pd.DataFrame:
-    """Student × exercise: ``✓``, ``✗ <short message>`` or ``—`` (not submitted); plus ``submission`` and ``passed``."""
+    """Student × exercise: ``✓``, ``✗ <short message>`` or ``—`` (not submitted); plus ``submission`` and ``passed``.
+
+    ``students`` adds a row of ``—`` for each one without a record (a submission that defines no exercise).
+    """
     frame = pd.DataFrame(list(records) if not isinstance(records, pd.DataFrame) else records)
+    columns = ["student", "exercise", "status", "passed", "diagnostic", "summary", "message"]
     if frame.empty:
+        frame = pd.DataFrame(columns=columns)
+    missing = sorted(set(students) - set(frame["student"]))
+    if frame.empty and not missing:
         return pd.DataFrame(columns=["submission", *(exercises or []), "passed"])
     graded = frame[frame["exercise"].notna()]
     if exercises is None:
@@ -291,6 +455,8 @@ def wide_table(
         found = set(graded["exercise"])
         exercises = [n for n in order if n in found] + sorted(found - set(order))
     rows = {}
+    for student in missing:
+        rows[student] = {"submission": "ok", **dict.fromkeys(exercises, "—"), "passed": 0}
     for student, group in frame.groupby("student", sort=True):
         problems = group[group["exercise"].isna()]
         by_exercise = {r["exercise"]: r for r in group[group["exercise"].notna()].to_dict("records")}
@@ -299,7 +465,7 @@ def wide_table(
             row[name] = _cell(by_exercise.get(name))
         row["passed"] = int(sum(by_exercise[n]["passed"] for n in exercises if n in by_exercise))
         rows[student] = row
-    table = pd.DataFrame.from_dict(rows, orient="index")
+    table = pd.DataFrame.from_dict(rows, orient="index").sort_index()
     table.index.name = "student"
     return table
 
@@ -312,6 +478,8 @@ def grade_directory(
     jobs: int | None = None,
     time_limit: float | None = None,
     long: bool = False,
+    limits: Any = None,
+    hidden: Sequence[str | os.PathLike[str]] = (),
 ) -> pd.DataFrame:
     """Grade every submission in ``path`` (see the module docstring); returns the table.
 
@@ -319,20 +487,61 @@ def grade_directory(
     message>``, ``—`` when not submitted), ``submission`` (``ok`` or why it did not load)
     and ``passed`` (how many exercises passed). ``long=True``: one row per student ×
     exercise with the full messages (the feedback to send back). ``exercises`` limits the
-    check to those names; ``isolate`` grades each submission in its own process, ``jobs``
-    of them at a time (default: up to 4); ``time_limit`` bounds each call of a student's
-    function, in seconds.
+    check to those names; ``isolate`` grades each submission in its own sandbox, ``jobs``
+    of them at a time (default: up to 4), ``limits`` bounding each, ``hidden`` naming more
+    paths (the gradebook's folder) to keep out of their reach; ``time_limit`` bounds each
+    call of a student's function, in seconds. ``table.attrs["isolation"]`` says how the
+    submissions were isolated (``"namespaces"``, ``"process"`` or ``"none"``).
     """
     submissions = find_submissions(path)
+    names = list(exercises) if exercises is not None else exercise_names()
+    for name in names:  # draw the cases and the reference's outputs once, before the workers share them
+        from hrl_teach.homework.core import _prepared
+
+        _prepared(get_exercise(name))
+
+    def grade(item: tuple[str, Path]) -> list[dict[str, Any]]:
+        student, where = item
+        options = {"exercises": names, "time_limit": time_limit, "isolate": isolate, "limits": limits}
+        return grade_submission(where, student=student, hidden=hidden, **options)
+
     if isolate:
+        from hrl_teach.homework.sandbox import isolation_level
+
+        level = isolation_level()
         workers = jobs or min(4, os.cpu_count() or 1)
         with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-            parts = list(pool.map(lambda sp: _grade_isolated(sp[0], sp[1], exercises, time_limit), submissions))
+            parts = list(pool.map(grade, submissions))
     else:
-        parts = [grade_submission(p, student=s, exercises=exercises, time_limit=time_limit) for s, p in submissions]
+        level = "none"
+        parts = [grade(item) for item in submissions]
     records = [r for part in parts for r in part]
     columns = ["student", "exercise", "status", "passed", "diagnostic", "summary", "message"]
     frame = pd.DataFrame(records, columns=columns)
-    if long:
-        return frame
-    return wide_table(frame, exercises)
+    table = frame if long else wide_table(frame, exercises, [s for s, _ in submissions])
+    table.attrs["isolation"] = level
+    return table
+
+
+def write_table(table: pd.DataFrame, path: str | os.PathLike[str], *, index: bool = True) -> Path:
+    """Write a grading table as CSV atomically (a temporary file in the same folder, then a rename)."""
+    target = Path(path)
+    if target.is_dir():
+        raise UserError(f"--csv {path} is a folder; give a file name such as {Path(path) / 'grades.csv'}")
+    if not target.parent.is_dir():
+        raise UserError(f"--csv {path}: the folder {target.parent} does not exist; create it or write elsewhere")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent)
+    except OSError as exc:
+        raise UserError(f"--csv {path}: cannot write in {target.parent} ({exc.strerror}); write elsewhere") from None
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
+            table.to_csv(f, index=index)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, target)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+    return target

@@ -30,6 +30,7 @@ from hrl_teach.homework.core import (
     Exercise,
     Mismatch,
     Run,
+    call_repeatedly,
     describe,
     make_checker,
     register,
@@ -684,8 +685,7 @@ def _observe_policy(fn: Any, case: Case, limit: float | None) -> _Draws:
     out = _Draws()
     try:
         with time_limit(limit):
-            for _ in range(_N_DRAWS):
-                a = fn(row, epsilon, gen)
+            for a in call_repeatedly(fn, (row, epsilon, gen), _N_DRAWS):
                 problem = _is_action(a, n_actions)
                 if problem:
                     return _Draws(problem=Mismatch("action", problem))
@@ -695,7 +695,11 @@ def _observe_policy(fn: Any, case: Case, limit: float | None) -> _Draws:
             sequences = []
             for _ in range(2):
                 gen = copy.deepcopy(rng)
-                sequences.append([int(fn(q_row.copy(), epsilon, gen)) for _ in range(30)])
+                draws = call_repeatedly(fn, (q_row.copy(), epsilon, gen), 30)
+                problems = [p for p in (_is_action(a, n_actions) for a in draws) if p]
+                if problems:
+                    return _Draws(problem=Mismatch("action", problems[0]))
+                sequences.append([int(a) for a in draws])
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # a student's code may raise anything
