@@ -102,6 +102,7 @@ API
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields, replace
 from itertools import pairwise
@@ -113,22 +114,26 @@ import pandas as pd
 import torch
 from gymnasium.vector import AutoresetMode
 
+from hrl_teach.deep.ppo_authors import carried_positions, padded_rows, window_minibatches, window_starts
 from hrl_teach.deep.ppo_losses import (
     approx_kl,
     categorical_entropy,
     clip_fraction,
     clipped_policy_loss,
     gae_advantages,
+    leaky_gae_advantages,
     normalize_advantages,
     value_loss,
 )
-from hrl_teach.deep.ppo_networks import MODEL_SIZES, StackedActorCritic, clip_grad_norm_per_agent_
+from hrl_teach.deep.ppo_networks import INITIALISATIONS, MODEL_SIZES, StackedActorCritic, clip_grad_norm_per_agent_
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
-from hrl_teach.envs.mazes import get_maze
-from hrl_teach.experiments.metrics import PPOStopping
+from hrl_teach.envs.mazes import RobotGeometry, get_maze
+from hrl_teach.errors import UserError
+from hrl_teach.metrics import PPOStopping
 
 __all__ = [
     "AGENT_FIELDS",
+    "PPO_PRESETS",
     "EpsilonSchedule",
     "PPOConfig",
     "PPOLosses",
@@ -136,6 +141,7 @@ __all__ = [
     "PPOTrainer",
     "evaluate",
     "explore_or_sample",
+    "ppo_preset",
     "train_ppo",
 ]
 
@@ -159,6 +165,8 @@ class PPOLosses(NamedTuple):
     """``(logp, logp_old, Â, clip_range) -> (K,)``, see :func:`clipped_policy_loss`."""
     value: Any = value_loss
     """``(values, returns) -> (K,)``, see :func:`value_loss`."""
+    leaky_gae: Any = leaky_gae_advantages
+    """``(rewards, values, dones, gamma, lam) -> (Â, R)`` for ``gae="leaky"``, see :func:`leaky_gae_advantages`."""
 
 
 @dataclass(frozen=True)
@@ -169,7 +177,10 @@ class PPOConfig:
     γ 0.99, 4 epochs, minibatch 32, the network V4) and Stable-Baselines3's PPO defaults
     elsewhere (n_steps 2048, vf_coef 0.5, ent_coef 0, max_grad_norm 0.5, Adam ε 1e-5,
     per-minibatch advantage normalisation). The ε thresholds are our choice (see
-    :class:`EpsilonSchedule`).
+    :class:`EpsilonSchedule`). These defaults are the preset ``"paper"``; the preset
+    ``"fairis"`` (:func:`ppo_preset`) switches every difference docs/paper_setup.md §10 found in
+    the authors' PPO to what their code did (see :data:`PPO_PRESETS`). Each field's docstring
+    names its fairis value where it differs.
     """
 
     # --- environment
@@ -178,11 +189,17 @@ class PPOConfig:
     observation: str = "place_cells"
     """What the networks see (spec §3): ``"place_cells"`` (default), ``"xy"``, ``"lidar"`` or parts joined by ``+``."""
     reward: str = "paper"
-    """Reward preset (spec §4): ``"paper"`` (time limit is truncation) or ``"fairis"`` (time limit is terminal)."""
+    """Reward preset (spec §4, :data:`hrl_teach.envs.rewards.REWARD_PRESETS`): ``"paper"`` (time limit is
+    truncation), ``"fairis"`` (the OC code's, time limit terminal) or ``"fairis_ppo"`` (the authors' PPO
+    environment, §10: −1 per step, −2 blocked, +100 at the goal, 0 at the time limit, which counts as done;
+    fairis preset)."""
     max_episode_steps: int | None = 1000
-    """Horizon of an episode, reported by the env as truncation (spec §1: 1000)."""
+    """Horizon of an episode, reported by the env as truncation (spec §1: 1000; the authors' PPO, §10: 2500)."""
     place_cell_radius: float = 0.4
     """Place-cell radius r in metres (spec §3)."""
+    step_length: float = 0.5
+    """Metres of one unobstructed move (:class:`~hrl_teach.envs.mazes.RobotGeometry`): the code asks for 0.5,
+    Webots drove 0.40–0.45 (§10); fairis 0.42, the middle of that range."""
 
     # --- network
     hidden: tuple[int, ...] = MODEL_SIZES["V4"]
@@ -190,15 +207,38 @@ class PPOConfig:
 
     # --- PPO
     n_steps: int = 2048
-    """Steps collected per agent per rollout, before each update (SB3 default)."""
+    """The update interval: steps collected per agent before each update (SB3 default 2048: the rollout);
+    with ``memory="windows"`` the new steps added to the memory between updates (fairis 5, the authors' N)."""
+    memory: str = "rollout"
+    """What an update learns from. ``"rollout"``: the last ``n_steps`` steps, then they are dropped (a rollout
+    buffer, SB3). ``"windows"`` (fairis): the authors' memory of §10 (:mod:`hrl_teach.deep.ppo_authors`):
+    windows of ``window_length`` steps ending at episode ends plus the ``recent_windows`` most recent ones,
+    ``batch_size`` windows per minibatch, and the last ``carried_endings`` episode endings of
+    ``carried_steps`` steps kept for the next update; values V(s_t) are those stored when the step was taken."""
+    window_length: int = 20
+    """Steps per window (``memory="windows"`` only; the authors': 20)."""
+    recent_windows: int = 10
+    """Recent windows per update, ``range(max(0, n − R·L), n, L)`` (``memory="windows"`` only; the authors' 10)."""
+    carried_endings: int = 8
+    """Episode endings carried into the next update (``memory="windows"`` only; the authors': 8; 0 keeps none)."""
+    carried_steps: int = 9
+    """Steps of each carried ending, the episode's last step included (``memory="windows"`` only; the authors': 9)."""
     batch_size: int = 32
-    """Minibatch size, per agent (paper)."""
+    """Minibatch size, per agent (paper); with ``memory="windows"`` windows per minibatch (the authors': 32)."""
     n_epochs: int = 4
     """Passes over the rollout per update (paper)."""
     learning_rate: float = 3e-4
     """Adam step size (paper); shared by a batch (one optimiser over the stacked parameters)."""
     adam_eps: float = 1e-5
-    """Adam's ε (SB3's value for PPO; PyTorch's default is 1e-8)."""
+    """Adam's ε (SB3's value for PPO; fairis 1e-8, PyTorch's default, which the authors' Adams used)."""
+    init: str = "orthogonal"
+    """Initial weights (:mod:`hrl_teach.deep.ppo_networks`): ``"orthogonal"`` (SB3's gains √2 / 0.01 / 1, zero
+    biases) or ``"torch"`` (fairis: ``nn.Linear``'s own uniform ±1/√fan_in, what the authors' networks got)."""
+    gae: str = "episodic"
+    """Advantage estimator: ``"episodic"`` (:func:`~hrl_teach.deep.ppo_losses.gae_advantages`: cut at every
+    episode end, truncations bootstrapped) or ``"leaky"`` (fairis,
+    :func:`~hrl_teach.deep.ppo_losses.leaky_gae_advantages`: the sum runs on across episode ends, only the
+    bootstrap is cut, the last transition gets advantage 0)."""
     gamma: float = 0.99
     """Discount γ (paper)."""
     gae_lambda: float = 0.95
@@ -206,21 +246,36 @@ class PPOConfig:
     clip_range: float = 0.2
     """PPO's clip ε on the probability ratio (paper)."""
     normalize_advantage: bool = True
-    """Normalise advantages to mean 0, std 1 within each minibatch (SB3 default)."""
+    """Normalise advantages to mean 0, std 1 within each minibatch (SB3 default; fairis False)."""
     vf_coef: float = 0.5
     """Weight of the value loss (SB3 default; the ½ of a squared error)."""
     ent_coef: float = 0.0
     """Weight of the entropy bonus (SB3 default 0: exploration comes from ε)."""
     max_grad_norm: float = 0.5
-    """Clip each agent's gradient to this global norm (SB3 default); ``inf`` disables clipping."""
+    """Clip each agent's gradient to this global norm (SB3 default); ``inf`` disables clipping (fairis)."""
 
     # --- exploration (spec §7)
     epsilon_levels: tuple[float, ...] = (0.9, 0.8, 0.5, 0.2)
     """Probabilities of a uniformly random action, in the order they are used."""
     epsilon_thresholds: tuple[float, ...] = (500.0, 200.0, 100.0)
-    """ε moves from level i to i + 1 once the mean length of ``epsilon_window`` episodes at level i is below this."""
-    epsilon_window: int = 20
-    """Episodes averaged for the ε decision (the window of the PPO stopping rule)."""
+    """ε moves from level i to i + 1 once the ``epsilon_statistic`` of the last ``epsilon_window`` episodes is
+    below this (fairis 1500, 750, 150: the authors' thresholds, §10)."""
+    epsilon_window: int | tuple[int, ...] = 20
+    """Episodes the ε decision looks at: one number for every level, or one per threshold (fairis (4, 5, 5))."""
+    epsilon_statistic: str = "mean"
+    """``"mean"`` or ``"max"`` (fairis: the longest of the last episodes) of the window's episode lengths."""
+    epsilon_restart: bool = True
+    """Count only episodes played at the current level (the window starts afresh at each step down); fairis
+    False: the last episodes, whatever ε they were played with."""
+    epsilon_min_episodes: int = 0
+    """No step down before this many episodes in all (fairis 6: "after more than 5 episodes")."""
+    epsilon_decay: float = 1.0
+    """After every random action ε ← ε·c with this c (1 = never; the paper's text, "a random action is chosen and
+    ε is decayed", matches a commented-out line of the authors' script, so fairis keeps 1). A step down of the
+    level rule sets ε to the smaller of the decayed ε and the new level."""
+    random_action_logp: str = "policy"
+    """Behaviour log-probability stored for a random (ε) action: ``"policy"`` (log π(a | s), so the ratio starts
+    at 1) or ``"uniform"`` (fairis: log(1/8), what the authors' script stored)."""
 
     # --- stopping (spec §8)
     stop_threshold: int = 50
@@ -228,20 +283,43 @@ class PPOConfig:
     stop_window: int = 20
     """Episodes the stopping rule looks back on."""
     step_cap: int = 500_000
-    """Stop regardless after this many environment steps (the paper: 500,000; the authors' code: 350,000)."""
+    """Stop regardless after this many environment steps (the paper: 500,000; the authors' OC code: 350,000;
+    fairis 1,000,000: PPO V1 averaged 980,848 steps, so the authors' PPO cap was at least about 1 M, §10)."""
 
     # --- randomness
     seed: int = 0
     """Seeds the agent's initial weights and every random number it draws."""
 
+    # --- where the arithmetic runs
+    device: str = "cpu"
+    """Torch device of the networks, the optimiser and the update (``"cpu"``, ``"cuda"``, ``"cuda:1"``, …); the
+    environment and the random numbers stay on the CPU, so a run's random draws do not depend on it."""
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
         object.__setattr__(self, "epsilon_levels", tuple(float(e) for e in self.epsilon_levels))
         object.__setattr__(self, "epsilon_thresholds", tuple(float(e) for e in self.epsilon_thresholds))
-        for name in ("n_steps", "batch_size", "n_epochs", "epsilon_window", "stop_threshold", "stop_window"):
+        if not isinstance(self.epsilon_window, (int, np.integer)):
+            object.__setattr__(self, "epsilon_window", tuple(self.epsilon_window))
+        positive = ("n_steps", "batch_size", "n_epochs", "stop_threshold", "stop_window", "window_length")
+        for name in (*positive, "recent_windows", "carried_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise ValueError(f"PPOConfig.{name} must be a positive integer, got {value!r}")
+        for name in ("carried_endings", "epsilon_min_episodes"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise UserError(f"PPOConfig.{name} must be an integer ≥ 0, got {value!r}")
+        for name, allowed in _CHOICES.items():
+            if getattr(self, name) not in allowed:
+                raise UserError(f"PPOConfig.{name} must be one of {list(allowed)}, got {getattr(self, name)!r}")
+        if not 0.0 < self.epsilon_decay <= 1.0:
+            raise UserError(f"PPOConfig.epsilon_decay must lie in (0, 1] (1: no decay), got {self.epsilon_decay!r}")
+        RobotGeometry(step_length=self.step_length)  # a bad length raises, naming the field
+        try:
+            torch.device(self.device)
+        except (RuntimeError, TypeError) as error:
+            raise UserError(f"PPOConfig.device {self.device!r} is not a torch device; use 'cpu' or 'cuda'") from error
         if isinstance(self.step_cap, bool) or not isinstance(self.step_cap, (int, np.integer)) or self.step_cap < 1:
             raise ValueError(f"PPOConfig.step_cap must be a positive integer, got {self.step_cap!r}")
         if isinstance(self.maze, str):
@@ -260,7 +338,30 @@ class PPOConfig:
             raise ValueError(f"PPOConfig.clip_range must lie in (0, 1), got {self.clip_range!r}")
         if self.vf_coef < 0 or self.ent_coef < 0:
             raise ValueError(f"PPOConfig.vf_coef and ent_coef must be ≥ 0, got {self.vf_coef!r}, {self.ent_coef!r}")
-        EpsilonSchedule(levels=self.epsilon_levels, thresholds=self.epsilon_thresholds, window=self.epsilon_window)
+        _schedule(self)  # validates the ε rule
+
+
+#: The string-valued switches and what each allows.
+_CHOICES: dict[str, tuple[str, ...]] = {
+    "memory": ("rollout", "windows"),
+    "gae": ("episodic", "leaky"),
+    "init": INITIALISATIONS,
+    "epsilon_statistic": ("mean", "max"),
+    "random_action_logp": ("policy", "uniform"),
+}
+
+
+def _schedule(config: PPOConfig) -> EpsilonSchedule:
+    """The ε rule of a config."""
+    return EpsilonSchedule(
+        levels=config.epsilon_levels,
+        thresholds=config.epsilon_thresholds,
+        window=config.epsilon_window,
+        statistic=config.epsilon_statistic,
+        restart=config.epsilon_restart,
+        min_episodes=config.epsilon_min_episodes,
+        decay=config.epsilon_decay,
+    )
 
 
 #: Fields that may differ between the agents of one batch; every other field must agree.
@@ -275,6 +376,11 @@ AGENT_FIELDS: tuple[str, ...] = (
     "epsilon_levels",
     "epsilon_thresholds",
     "epsilon_window",
+    "epsilon_statistic",
+    "epsilon_restart",
+    "epsilon_min_episodes",
+    "epsilon_decay",
+    "random_action_logp",
     "stop_threshold",
     "stop_window",
     "step_cap",
@@ -307,18 +413,40 @@ class EpsilonSchedule:
 
     So each step down is reachable by a good-enough policy, random behaviour alone does not
     take it, and at the last level a perfect policy passes the stopping rule.
+
+    The general rule (the defaults give the one above): at level i, after at least
+    ``min_episodes`` episodes in all, ε steps down when ``statistic`` (``"mean"`` or ``"max"``)
+    of the last ``w_i`` episode lengths is below ``thresholds[i]``, where ``w_i`` is ``window``
+    (or ``window[i]``, one per threshold); with ``restart`` only episodes played at level i count.
+    The authors' rule (docs/paper_setup.md §10, preset ``fairis``): ``max`` over windows
+    (4, 5, 5) below (1500, 750, 150), not restarted, after more than 5 episodes. Independently,
+    :meth:`random_action` multiplies ε by ``decay`` after every random action (the per-random-
+    action decay ε ← ε·c of the paper's text); a step down then sets ε to the smaller of the
+    decayed ε and the new level.
     """
 
     levels: tuple[float, ...] = (0.9, 0.8, 0.5, 0.2)
     """ε at each level, non-increasing, in [0, 1]."""
     thresholds: tuple[float, ...] = (500.0, 200.0, 100.0)
-    """Mean episode length (steps) that moves level i to i + 1; one fewer than ``levels``."""
-    window: int = 20
-    """Episodes averaged, all played at the current level."""
+    """Episode length (steps) that moves level i to i + 1; one fewer than ``levels``."""
+    window: int | tuple[int, ...] = 20
+    """Episodes the decision looks at: one number, or one per threshold."""
+    statistic: str = "mean"
+    """``"mean"`` or ``"max"`` of the window's lengths, compared with the threshold."""
+    restart: bool = True
+    """Only episodes played at the current level count (the window starts afresh at each step down)."""
+    min_episodes: int = 0
+    """No step down before this many episodes in all."""
+    decay: float = 1.0
+    """ε ← ε·decay after every random action (1: ε changes only by level)."""
     level: int = field(default=0, init=False)
     """Index of the current level."""
     recent: list[int] = field(default_factory=list, init=False)
-    """Lengths of the last episodes played at the current level (at most ``window``)."""
+    """Lengths of the last episodes that count (at most the largest window)."""
+    episodes: int = field(default=0, init=False)
+    """Episodes recorded in all."""
+    value: float = field(default=math.nan, init=False)
+    """The current ε (the level's, or less after per-random-action decay)."""
 
     def __post_init__(self) -> None:
         levels, thresholds = tuple(self.levels), tuple(self.thresholds)
@@ -332,25 +460,93 @@ class EpsilonSchedule:
             )
         if any(t <= 0 for t in thresholds):
             raise ValueError(f"epsilon thresholds must be positive episode lengths, got {thresholds!r}")
-        if isinstance(self.window, bool) or not isinstance(self.window, (int, np.integer)) or self.window < 1:
-            raise ValueError(f"epsilon window must be a positive integer, got {self.window!r}")
+        windows = (self.window,) if isinstance(self.window, (int, np.integer)) else tuple(self.window)
+        if not windows or any(isinstance(w, bool) or not isinstance(w, (int, np.integer)) or w < 1 for w in windows):
+            raise ValueError(f"epsilon window must be a positive integer or one per threshold, got {self.window!r}")
+        if len(windows) > 1 and len(windows) != len(thresholds):
+            raise ValueError(
+                f"epsilon window needs one entry per threshold ({len(thresholds)}), got {len(windows)}: {self.window!r}"
+            )
+        if self.statistic not in _STATISTICS:
+            raise ValueError(f"epsilon statistic must be one of {sorted(_STATISTICS)}, got {self.statistic!r}")
+        if not 0.0 < self.decay <= 1.0:
+            raise ValueError(f"epsilon decay must lie in (0, 1], got {self.decay!r}")
+        self.value = float(levels[0])
 
     @property
     def epsilon(self) -> float:
         """The current probability of a random action."""
-        return float(self.levels[self.level])
+        return float(self.value)
+
+    def _window_at(self, level: int) -> int:
+        return int(self.window) if isinstance(self.window, (int, np.integer)) else int(self.window[level])
 
     def update(self, episode_length: int) -> float:
-        """Record an episode played at the current ε; returns ε for the next episode."""
-        self.recent = [*self.recent, int(episode_length)][-self.window :]
-        if (
-            self.level < len(self.thresholds)
-            and len(self.recent) == self.window
-            and float(np.mean(self.recent)) < self.thresholds[self.level]
-        ):
-            self.level += 1
-            self.recent = []
+        """Record an episode (played at the current ε); returns ε for the next episode."""
+        keep = self._window_at(0) if isinstance(self.window, (int, np.integer)) else max(self.window)
+        self.recent = [*self.recent, int(episode_length)][-keep:]
+        self.episodes += 1
+        if self.level < len(self.thresholds):
+            w = self._window_at(self.level)
+            if (
+                len(self.recent) >= w
+                and self.episodes >= self.min_episodes
+                and _STATISTICS[self.statistic](self.recent[-w:]) < self.thresholds[self.level]
+            ):
+                self.level += 1
+                self.value = min(self.value, float(self.levels[self.level]))
+                if self.restart:
+                    self.recent = []
         return self.epsilon
+
+    def random_action(self) -> float:
+        """Record a random action: ε ← ε·decay; returns the new ε."""
+        self.value *= self.decay
+        return self.epsilon
+
+
+#: The statistics an ε decision may use, on a list of episode lengths.
+_STATISTICS: dict[str, Any] = {"mean": lambda x: float(np.mean(x)), "max": lambda x: float(max(x))}
+
+
+#: The presets over :class:`PPOConfig`: ``"paper"`` (the defaults: the paper's text, SB3 where it is silent,
+#: clean Gymnasium semantics) and ``"fairis"`` (what the authors' PPO code did, docs/paper_setup.md §10; that
+#: script was never committed, so every value is inferred from a later copy of it).
+PPO_PRESETS: dict[str, PPOConfig] = {
+    "paper": PPOConfig(),
+    "fairis": PPOConfig(
+        reward="fairis_ppo",
+        max_episode_steps=2500,
+        step_length=0.42,
+        n_steps=5,
+        memory="windows",
+        window_length=20,
+        recent_windows=10,
+        carried_endings=8,
+        carried_steps=9,
+        batch_size=32,
+        gae="leaky",
+        normalize_advantage=False,
+        max_grad_norm=math.inf,
+        init="torch",
+        adam_eps=1e-8,
+        random_action_logp="uniform",
+        epsilon_thresholds=(1500.0, 750.0, 150.0),
+        epsilon_window=(4, 5, 5),
+        epsilon_statistic="max",
+        epsilon_restart=False,
+        epsilon_min_episodes=6,
+        epsilon_decay=1.0,
+        step_cap=1_000_000,
+    ),
+}
+
+
+def ppo_preset(name: str = "paper", **overrides: Any) -> PPOConfig:
+    """A preset config with fields overridden, e.g. ``ppo_preset("fairis", maze="four_rooms", seed=3)``."""
+    if name not in PPO_PRESETS:
+        raise UserError(f"unknown PPO preset {name!r}; choose one of {sorted(PPO_PRESETS)}")
+    return replace(PPO_PRESETS[name], **overrides)
 
 
 def explore_or_sample(probs: np.ndarray, epsilon: np.ndarray, uniforms: np.ndarray) -> np.ndarray:
@@ -413,6 +609,8 @@ class _Rollout:
     truncated: np.ndarray
     bootstrap: np.ndarray
     """V(final observation) at the truncated steps, 0 elsewhere."""
+    values: np.ndarray
+    """V(s_t) when the step was taken (filled with ``memory="windows"`` only, which learns from stored values)."""
 
     @classmethod
     def empty(cls, n_agents: int, n_steps: int, obs_dim: int) -> _Rollout:
@@ -425,11 +623,23 @@ class _Rollout:
             terminated=np.zeros(shape, dtype=np.bool_),
             truncated=np.zeros(shape, dtype=np.bool_),
             bootstrap=np.zeros(shape, dtype=np.float32),
+            values=np.zeros(shape, dtype=np.float32),
         )
 
     def tensors(self) -> dict[str, torch.Tensor]:
         """Torch views (no copy) of every array, by field name."""
         return {f.name: torch.from_numpy(getattr(self, f.name)) for f in fields(self)}
+
+
+#: The rollout's arrays that the windows memory keeps.
+_MEMORY_FIELDS: tuple[str, ...] = tuple(f.name for f in fields(_Rollout))
+
+
+def _explained_variance(values: torch.Tensor, returns: torch.Tensor) -> torch.Tensor:
+    """``1 − Var(R − V) / Var(R)`` per row of ``(K, T)`` arrays (NaN where the returns do not vary)."""
+    residual_var = (returns - values).var(dim=1)
+    returns_var = returns.var(dim=1)
+    return torch.where(returns_var > 0, 1.0 - residual_var / returns_var, torch.full_like(returns_var, np.nan))
 
 
 def _agent_generators(seed: int) -> tuple[torch.Generator, np.random.Generator]:
@@ -479,6 +689,9 @@ class PPOTrainer:
         self.configs = _check_batch([configs] if isinstance(configs, PPOConfig) else configs)
         cfg = self.configs[0]
         self.n_agents = n_agents = len(self.configs)
+        self.device = torch.device(cfg.device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise UserError(f"PPOConfig.device is {cfg.device!r} but torch sees no CUDA GPU here; use device='cpu'")
         self.env = ContinuousMazeVectorEnv(
             n_agents,
             cfg.maze,
@@ -486,6 +699,7 @@ class PPOTrainer:
             reward=cfg.reward,
             max_episode_steps=cfg.max_episode_steps,
             place_cell_radius=cfg.place_cell_radius,
+            robot=RobotGeometry(step_length=cfg.step_length),
             autoreset_mode=AutoresetMode.SAME_STEP,  # the final observation comes in info, for the bootstrap
             copy=False,
         )
@@ -493,22 +707,21 @@ class PPOTrainer:
         n_actions = int(self.env.single_action_space.n)
         generators = [_agent_generators(c.seed) for c in self.configs]
         self.rngs = [numpy_rng for _, numpy_rng in generators]
-        self.net = StackedActorCritic(n_agents, obs_dim, cfg.hidden, n_actions, [g for g, _ in generators])
+        self.n_actions = n_actions
+        self.net = StackedActorCritic(n_agents, obs_dim, cfg.hidden, n_actions, [g for g, _ in generators], cfg.init)
+        self.net.to(self.device)
         # One Adam over the stacked parameters = K independent Adams (elementwise; see the module docstring).
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps, fused=True)
 
         # Per-agent settings as tensors that broadcast against (K, B) or (K,).
         def column(name: str) -> torch.Tensor:
-            return torch.tensor([float(getattr(c, name)) for c in self.configs]).unsqueeze(1)
+            return torch.tensor([float(getattr(c, name)) for c in self.configs]).unsqueeze(1).to(self.device)
 
         self._gamma, self._lam, self._clip = column("gamma"), column("gae_lambda"), column("clip_range")
         self._vf_coef, self._ent_coef = column("vf_coef").squeeze(1), column("ent_coef").squeeze(1)
         self._max_grad_norm = column("max_grad_norm").squeeze(1)
 
-        self.schedules = [
-            EpsilonSchedule(levels=c.epsilon_levels, thresholds=c.epsilon_thresholds, window=c.epsilon_window)
-            for c in self.configs
-        ]
+        self.schedules = [_schedule(c) for c in self.configs]
         self.stoppers = [
             PPOStopping(threshold=c.stop_threshold, window=c.stop_window, step_cap=c.step_cap) for c in self.configs
         ]
@@ -524,6 +737,10 @@ class PPOTrainer:
         self._update_rows: list[dict[str, Any]] = []
         self._episodes_done = np.zeros(n_agents, dtype=np.int64)
         self._frozen: dict[int, dict[str, torch.Tensor]] = {}  # parameters of the agents that stopped
+        # memory="windows": each agent's memory of transitions (ppo_authors), arrays by _Rollout field name
+        self._memory: list[dict[str, np.ndarray]] = [
+            {name: getattr(self.buffer, name)[k, :0].copy() for name in _MEMORY_FIELDS} for k in range(n_agents)
+        ]
 
     @classmethod
     def from_seeds(cls, config: PPOConfig, seeds: Sequence[int], *, losses: PPOLosses | None = None) -> PPOTrainer:
@@ -566,29 +783,50 @@ class PPOTrainer:
         """One PPO iteration for every agent: rollout, values, GAE, update (the pseudocode's 1–4)."""
         running = [k for k in range(self.n_agents) if not self._agent_finished(k)]
         self._collect_rollout()
-        advantages, returns, values = self._advantages()
-        stats = self._update(advantages, returns)
+        if self.configs[0].memory == "windows":
+            stats, explained = self._windows_update()
+        else:
+            advantages, returns, values = self._advantages()
+            stats = self._update(advantages, returns)
+            explained = _explained_variance(values, returns)
         self.iteration += 1
-        self._record_update(running, stats, values, returns)
+        self._record_update(running, stats, explained)
         for k, frozen in self._frozen.items():  # stopped agents keep the parameters they stopped with
             self.net.load_agent_parameters(k, frozen)
 
+    def _to_device(self, x: torch.Tensor) -> torch.Tensor:
+        return x if self.device.type == "cpu" else x.to(self.device)
+
     def _collect_rollout(self) -> None:
         """Step 1: ``n_steps`` steps of every robot with ε-random exploration; record finished episodes."""
-        buf, n_steps = self.buffer, self.configs[0].n_steps
+        cfg, buf, n_steps = self.configs[0], self.buffer, self.configs[0].n_steps
         obs_tensor = torch.from_numpy(buf.obs)  # (K, T, D), the same memory as buf.obs
         agents = np.arange(self.n_agents)
         # Every random number of the rollout, from each agent's own generator: (K, T, 3).
         uniforms = np.stack([rng.random((n_steps, 3)) for rng in self.rngs])
+        store_values = cfg.memory == "windows"  # the authors' memory learns from the values seen when acting
+        uniform_logp = np.array([c.random_action_logp == "uniform" for c in self.configs])
+        decaying = [k for k, schedule in enumerate(self.schedules) if schedule.decay != 1.0]
+        log_uniform = np.float32(-math.log(self.n_actions))
         obs = self.obs
         for t in range(n_steps):
             buf.obs[:, t] = obs
             with torch.no_grad():
-                logits = self.net.logits(obs_tensor[:, t : t + 1])  # (K, 1, A): every agent's s_t at once
-                logp_all = torch.log_softmax(logits[:, 0], dim=-1).numpy()  # (K, A)
+                x = self._to_device(obs_tensor[:, t : t + 1])
+                logits = self.net.logits(x)  # (K, 1, A): every agent's s_t at once
+                logp_all = torch.log_softmax(logits[:, 0], dim=-1).cpu().numpy()  # (K, A)
+                if store_values:
+                    buf.values[:, t] = self.net.value(x)[:, 0].cpu().numpy()
             actions = explore_or_sample(np.exp(logp_all), self._epsilon, uniforms[:, t])
             buf.actions[:, t] = actions
-            buf.logp[:, t] = logp_all[agents, actions]
+            logp = logp_all[agents, actions]
+            if uniform_logp.any() or decaying:
+                explored = uniforms[:, t, 0] < self._epsilon  # explore_or_sample's own test
+                logp = np.where(explored & uniform_logp, log_uniform, logp)  # the authors stored log(1/8)
+                for k in decaying:
+                    if explored[k]:
+                        self._epsilon[k] = self.schedules[k].random_action()
+            buf.logp[:, t] = logp
 
             obs, rewards, terminated, truncated, info = self.env.step(actions)
             buf.rewards[:, t] = rewards
@@ -612,65 +850,158 @@ class PPOTrainer:
         for k in np.flatnonzero(mask):
             x[k, 0] = final_obs[k]
         with torch.no_grad():
-            v = self.net.value(torch.from_numpy(x))[:, 0].numpy()
+            v = self.net.value(self._to_device(torch.from_numpy(x)))[:, 0].cpu().numpy()
         return np.where(mask, v, 0.0)
+
+    def _last_values(self) -> torch.Tensor:
+        """``V_k(s_T)`` of the observation each robot acts on next, ``(K,)``, to bootstrap the last step from."""
+        with torch.no_grad():
+            return self.net.value(self._to_device(torch.from_numpy(self.obs).unsqueeze(1)))[:, 0]
+
+    def _gae(self, t: dict[str, torch.Tensor], values: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(Â, R)`` of ``(K, T)`` arrays ``t`` (rewards, terminated, truncated, bootstrap) by the configured GAE."""
+        if self.configs[0].gae == "leaky":
+            dones = t["terminated"] | t["truncated"]
+            return self.losses.leaky_gae(t["rewards"], values, dones, self._gamma, self._lam)
+        next_values = torch.cat([values[:, 1:], self._last_values().unsqueeze(1)], dim=1)
+        next_values = torch.where(t["truncated"], t["bootstrap"], next_values)  # V(final obs) at truncations
+        return self.losses.gae(
+            t["rewards"], values, next_values, t["terminated"], t["truncated"], self._gamma, self._lam
+        )
 
     def _advantages(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Steps 2–3: the critic on the whole rollout at once, then GAE. Returns ``(Â, R, V)``, each ``(K, T)``."""
-        buf = self.buffer.tensors()
+        buf = {name: self._to_device(x) for name, x in self.buffer.tensors().items()}
         with torch.no_grad():
             values = self.net.value(buf["obs"])  # (K, T), one batched pass (the parameters did not change)
-            last_values = self.net.value(torch.from_numpy(self.obs).unsqueeze(1))[:, 0]  # V(s_T), to bootstrap
-        next_values = torch.cat([values[:, 1:], last_values.unsqueeze(1)], dim=1)
-        next_values = torch.where(buf["truncated"], buf["bootstrap"], next_values)  # V(final obs) at truncations
-        advantages, returns = self.losses.gae(
-            buf["rewards"], values, next_values, buf["terminated"], buf["truncated"], self._gamma, self._lam
-        )
+        advantages, returns = self._gae(buf, values)
         return advantages, returns, values
 
     def _update(self, advantages: torch.Tensor, returns: torch.Tensor) -> torch.Tensor:
         """Step 4: ``n_epochs`` of minibatch steps on every agent's rollout. Returns ``(6, K)`` mean statistics."""
-        cfg, buf = self.configs[0], self.buffer.tensors()
+        cfg = self.configs[0]
+        buf = {name: self._to_device(x) for name, x in self.buffer.tensors().items()}
         n_steps, batch_size = cfg.n_steps, cfg.batch_size
-        agents = torch.arange(self.n_agents).unsqueeze(1)  # (K, 1), to index (K, B) minibatches
+        agents = torch.arange(self.n_agents, device=self.device).unsqueeze(1)  # (K, 1), to index (K, B) minibatches
         stats = []
         for _ in range(cfg.n_epochs):
             order = torch.from_numpy(np.stack([rng.permutation(n_steps) for rng in self.rngs]))  # (K, T)
+            order = self._to_device(order)
             for start in range(0, n_steps, batch_size):
                 idx = order[:, start : start + batch_size]  # (K, B): agent k's minibatch is its own shuffle
                 obs, actions, logp_old = buf["obs"][agents, idx], buf["actions"][agents, idx], buf["logp"][agents, idx]
                 mb_advantages, mb_returns = advantages[agents, idx], returns[agents, idx]
                 if cfg.normalize_advantage:
                     mb_advantages = self.losses.normalize(mb_advantages)
-
-                logits = self.net.logits(obs)  # (K, B, A)
-                logp = torch.log_softmax(logits, dim=-1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-                values = self.net.value(obs)  # (K, B)
-                policy_loss = self.losses.policy(logp, logp_old, mb_advantages, self._clip)  # (K,)
-                v_loss = self.losses.value(values, mb_returns)
-                entropy = categorical_entropy(logits)
-                loss = policy_loss + self._vf_coef * v_loss - self._ent_coef * entropy  # (K,)
-
-                self.optimizer.zero_grad()
-                loss.sum().backward()  # θ_k feeds only loss_k, so agent k's gradient is ∂loss_k/∂θ_k
-                grad_norm = clip_grad_norm_per_agent_(self.net.parameters(), self._max_grad_norm)
-                self.optimizer.step()
-
-                with torch.no_grad():
-                    logp = logp.detach()
-                    stats.append(
-                        torch.stack(
-                            [
-                                policy_loss.detach(),
-                                v_loss.detach(),
-                                entropy.detach(),
-                                approx_kl(logp, logp_old),
-                                clip_fraction(logp, logp_old, self._clip),
-                                grad_norm,
-                            ]
-                        )
-                    )
+                stats.append(self._minibatch_step(obs, actions, logp_old, mb_advantages, mb_returns))
         return torch.stack(stats).mean(0)
+
+    def _minibatch_step(
+        self,
+        obs: torch.Tensor,
+        actions: torch.Tensor,
+        logp_old: torch.Tensor,
+        advantages: torch.Tensor,
+        returns: torch.Tensor,
+        mask: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """One gradient step on ``(K, B)`` minibatches; returns ``(6, K)`` statistics (losses, entropy, KL, clip, norm).
+
+        ``mask`` (``(K, B)`` bool, windows memory only) marks the real entries of rows padded to a
+        common length: the padding gets advantage 0, ``logp = logp_old`` and ``V = R`` (no gradient),
+        so it adds 0 to every mean, and each agent's means are rescaled by ``B / (its real count)``
+        — which is exact for losses that are means over the minibatch, the contract of :class:`PPOLosses`.
+        """
+        logits = self.net.logits(obs)  # (K, B, A)
+        logp = torch.log_softmax(logits, dim=-1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+        values = self.net.value(obs)  # (K, B)
+        if mask is None:
+            policy_loss = self.losses.policy(logp, logp_old, advantages, self._clip)  # (K,)
+            v_loss = self.losses.value(values, returns)
+            entropy = categorical_entropy(logits)
+        else:
+            count = mask.sum(-1).clamp(min=1)
+            scale = mask.shape[-1] / count
+            logp = torch.where(mask, logp, logp_old)
+            advantages = torch.where(mask, advantages, torch.zeros_like(advantages))
+            returns = torch.where(mask, returns, values.detach())
+            policy_loss = self.losses.policy(logp, logp_old, advantages, self._clip) * scale
+            v_loss = self.losses.value(values, returns) * scale
+            entropy = (categorical_entropy(logits.unsqueeze(-2)) * mask).sum(-1) / count  # per-sample entropies
+        loss = policy_loss + self._vf_coef * v_loss - self._ent_coef * entropy  # (K,)
+
+        self.optimizer.zero_grad()
+        loss.sum().backward()  # θ_k feeds only loss_k, so agent k's gradient is ∂loss_k/∂θ_k
+        grad_norm = clip_grad_norm_per_agent_(self.net.parameters(), self._max_grad_norm)
+        self.optimizer.step()
+
+        with torch.no_grad():
+            logp = logp.detach()
+            kl, clipped = approx_kl(logp, logp_old), clip_fraction(logp, logp_old, self._clip)
+            if mask is not None:
+                kl, clipped = kl * scale, clipped * scale
+            return torch.stack([policy_loss.detach(), v_loss.detach(), entropy.detach(), kl, clipped, grad_norm])
+
+    def _windows_update(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """``memory="windows"``: append the new steps, GAE over each memory, window minibatches, then carry.
+
+        Returns the ``(6, K)`` mean statistics and ``(K,)`` explained variance (see :mod:`hrl_teach.deep.ppo_authors`).
+        Each agent's memory is front-padded to the longest (padding: a terminated step of reward 0), which
+        leaves the advantages of its real steps unchanged, as no advantage depends on earlier steps.
+        """
+        cfg, n_agents = self.configs[0], self.n_agents
+        for k, memory in enumerate(self._memory):
+            for name in _MEMORY_FIELDS:
+                memory[name] = np.concatenate([memory[name], getattr(self.buffer, name)[k]])
+        lengths = np.array([len(m["rewards"]) for m in self._memory])
+        width = int(lengths.max())
+        pad = width - lengths  # agent k's position p is column p + pad[k]
+        padded = {}
+        for name in _MEMORY_FIELDS:
+            sample = self._memory[0][name]
+            array = np.zeros((n_agents, width, *sample.shape[1:]), dtype=sample.dtype)
+            for k, memory in enumerate(self._memory):
+                array[k, pad[k] :] = memory[name]
+            padded[name] = array
+        for k in range(n_agents):
+            padded["terminated"][k, : pad[k]] = True
+        mem = {name: self._to_device(torch.from_numpy(array)) for name, array in padded.items()}
+        advantages, returns = self._gae(mem, mem["values"])
+
+        dones = [m["terminated"] | m["truncated"] for m in self._memory]
+        starts = [window_starts(d, cfg.window_length, cfg.recent_windows) for d in dones]
+        agents = torch.arange(n_agents, device=self.device).unsqueeze(1)
+        stats = []
+        for _ in range(cfg.n_epochs):
+            batches = [
+                window_minibatches(s, int(n), cfg.window_length, cfg.batch_size, rng)
+                for s, n, rng in zip(starts, lengths, self.rngs, strict=True)
+            ]
+            # An agent with fewer minibatches than another gets empty ones (zero gradient, but Adam's
+            # momentum still moves it); with the authors' settings every agent has exactly one per epoch.
+            for j in range(max(len(b) for b in batches)):
+                rows = [b[j] + pad[k] if j < len(b) else np.zeros(0, dtype=np.int64) for k, b in enumerate(batches)]
+                index, real = padded_rows(rows)
+                idx, mask = self._to_device(torch.from_numpy(index)), self._to_device(torch.from_numpy(real))
+                mb_advantages = advantages[agents, idx]
+                if cfg.normalize_advantage:
+                    mb_advantages = mb_advantages.clone()
+                    for k, row in enumerate(rows):
+                        if len(row):
+                            mb_advantages[k, : len(row)] = self.losses.normalize(mb_advantages[k, : len(row)])
+                obs, actions, logp_old = mem["obs"][agents, idx], mem["actions"][agents, idx], mem["logp"][agents, idx]
+                stats.append(self._minibatch_step(obs, actions, logp_old, mb_advantages, returns[agents, idx], mask))
+
+        explained = torch.stack(
+            [
+                _explained_variance(mem["values"][k : k + 1, pad[k] :], returns[k : k + 1, pad[k] :])[0]
+                for k in range(n_agents)
+            ]
+        )
+        for k, (memory, d) in enumerate(zip(self._memory, dones, strict=True)):
+            keep = carried_positions(d, cfg.carried_endings, cfg.carried_steps)
+            self._memory[k] = {name: array[keep] for name, array in memory.items()}
+        return torch.stack(stats).mean(0), explained
 
     # ------------------------------------------------------------------ bookkeeping
     def _end_episode(self, k: int, at_goal: bool, truncated: bool) -> None:
@@ -702,11 +1033,9 @@ class PPOTrainer:
         if stopper.stopped:
             self._frozen[k] = self.net.agent_parameters(k)  # the parameters that played its last episodes
 
-    def _record_update(self, running: list[int], stats: torch.Tensor, values: torch.Tensor, returns: torch.Tensor):
+    def _record_update(self, running: list[int], stats: torch.Tensor, explained: torch.Tensor):
         names = ("policy_loss", "value_loss", "entropy", "approx_kl", "clip_fraction", "grad_norm")
-        residual_var = (returns - values).var(dim=1)
-        returns_var = returns.var(dim=1)
-        explained = torch.where(returns_var > 0, 1.0 - residual_var / returns_var, torch.full_like(returns_var, np.nan))
+        stats, explained = stats.cpu(), explained.cpu()
         for k in running:
             row = {"iteration": self.iteration, "agent": k, "seed": self.configs[k].seed}
             row["total_steps"] = int(self.agent_steps[k])
@@ -789,6 +1118,7 @@ class PPOTrainer:
             "update_rows": copy.deepcopy(self._update_rows),
             "episodes_done": self._episodes_done.copy(),
             "frozen": copy.deepcopy(self._frozen),
+            "memory": copy.deepcopy(self._memory),
         }
 
     def save(self, path: str | Path) -> Path:
@@ -817,6 +1147,7 @@ class PPOTrainer:
         trainer.schedules, trainer.stoppers = state["schedules"], state["stoppers"]
         trainer._episode_rows, trainer._update_rows = state["episode_rows"], state["update_rows"]
         trainer._episodes_done, trainer._frozen = state["episodes_done"], state["frozen"]
+        trainer._memory = state["memory"]
         return trainer
 
 
@@ -858,6 +1189,7 @@ def evaluate(
         reward=cfg.reward,
         max_episode_steps=cfg.max_episode_steps if max_episode_steps is None else max_episode_steps,
         place_cell_radius=cfg.place_cell_radius,
+        robot=RobotGeometry(step_length=cfg.step_length),
         autoreset_mode=AutoresetMode.DISABLED,  # reset by hand, after reading where each episode ended
         copy=False,
     )
@@ -871,7 +1203,8 @@ def evaluate(
     while counts.min() < n_episodes:
         uniforms = np.stack([rng.random(3) for rng in rngs])
         with torch.no_grad():
-            probs = torch.softmax(trainer.net.logits(torch.from_numpy(obs).unsqueeze(1))[:, 0], dim=-1).numpy()
+            x = torch.from_numpy(obs).unsqueeze(1).to(trainer.device)
+            probs = torch.softmax(trainer.net.logits(x)[:, 0], dim=-1).cpu().numpy()
         if greedy:  # the most likely action, as a one-hot distribution to "sample" from
             probs = np.eye(probs.shape[-1])[probs.argmax(-1)]
         actions = explore_or_sample(probs, eps, uniforms)

@@ -29,6 +29,10 @@ The three ways a step can end the data for a return, named apart:
 
 Treating truncation as termination (a common bug, and what the authors' code did, spec §4)
 tells the critic that the state at step 1000 is worth nothing more than its last reward.
+
+The authors' PPO (docs/paper_setup.md §10) computed a different, *leaky* GAE
+(:func:`leaky_gae_advantages`): over its memory of concatenated windows, the sum runs on
+past episode ends (only the bootstrap is cut there), and the last transition gets 0.
 """
 
 from __future__ import annotations
@@ -41,6 +45,7 @@ __all__ = [
     "clip_fraction",
     "clipped_policy_loss",
     "gae_advantages",
+    "leaky_gae_advantages",
     "normalize_advantages",
     "value_loss",
 ]
@@ -82,6 +87,36 @@ def gae_advantages(
     running = torch.zeros_like(rewards[..., 0])
     for t in reversed(range(rewards.shape[-1])):
         running = deltas[..., t] + decay[..., t] * running
+        advantages[..., t] = running
+    return advantages, advantages + values
+
+
+def leaky_gae_advantages(
+    rewards: torch.Tensor,
+    values: torch.Tensor,
+    dones: torch.Tensor,
+    gamma: float | torch.Tensor,
+    lam: float | torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The authors' GAE (docs/paper_setup.md §10): ``Â_t`` and ``R_t = Â_t + V(s_t)``, time on the last axis.
+
+    Arguments (all ``(..., T)``): ``rewards`` r_t, ``values`` V(s_t) as stored, ``dones`` the
+    step ended its episode (terminated or time limit); ``gamma``, ``lam`` as in :func:`gae_advantages`.
+
+    ``δ_t = r_t + γ(1 − done_t)V(s_{t+1}) − V(s_t)`` with ``V(s_{t+1})`` the *next stored* value,
+    ``Â_t = Σ_{k=t}^{T−2} (γλ)^{k−t} δ_k`` and ``Â_{T−1} = 0``: an episode end cuts the
+    bootstrap but not the sum, so the advantages of one episode's last steps include the
+    next episode's TD errors. Computed backwards, ``Â_t = δ_t + γλ·Â_{t+1}``.
+    """
+    not_done = 1.0 - dones.to(rewards.dtype)
+    gamma = torch.as_tensor(gamma, dtype=rewards.dtype, device=rewards.device)
+    lam = torch.as_tensor(lam, dtype=rewards.dtype, device=rewards.device)
+    deltas = rewards[..., :-1] + gamma * not_done[..., :-1] * values[..., 1:] - values[..., :-1]
+    decay = (gamma * lam * torch.ones_like(rewards))[..., 0]  # γλ per row (per agent), shape (...)
+    advantages = torch.zeros_like(rewards)
+    running = torch.zeros_like(rewards[..., 0])
+    for t in reversed(range(rewards.shape[-1] - 1)):
+        running = deltas[..., t] + decay * running
         advantages[..., t] = running
     return advantages, advantages + values
 

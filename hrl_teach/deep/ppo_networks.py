@@ -35,11 +35,14 @@ Agent k's outputs depend only on agent k's parameters and inputs, so its gradien
 those it would have alone (``∂(Σ_j L_j)/∂θ_k = ∂L_k/∂θ_k``). Gradient-norm clipping must
 then be done per agent (:func:`clip_grad_norm_per_agent_`): a global norm would couple them.
 
-Initialisation (our choice, that of Stable-Baselines3, so the benchmark compares like with
-like): orthogonal weights with gain √2 in the hidden layers, 0.01 in the actor's output
-layer (a nearly uniform first policy) and 1 in the critic's; zero biases. Each agent's
-slices are drawn from its own ``torch.Generator``, so an agent's network does not depend
-on how many agents share the batch.
+Initialisation (``init``): ``"orthogonal"`` (the default, our choice, that of
+Stable-Baselines3, so the benchmark compares like with like): orthogonal weights with gain
+√2 in the hidden layers, 0.01 in the actor's output layer (a nearly uniform first policy)
+and 1 in the critic's; zero biases. ``"torch"``: what ``nn.Linear`` does by itself, which
+is what the authors' code got (docs/paper_setup.md §10): weights and biases uniform in
+``±1/√fan_in`` (Kaiming-uniform with ``a = √5``). Each agent's slices are drawn from its own
+``torch.Generator``, so an agent's network does not depend on how many agents share the
+batch.
 """
 
 from __future__ import annotations
@@ -52,6 +55,7 @@ import torch
 from torch import nn
 
 __all__ = [
+    "INITIALISATIONS",
     "MODEL_SIZES",
     "PAPER_PARAMETER_COUNTS",
     "StackedActorCritic",
@@ -69,6 +73,9 @@ MODEL_SIZES: dict[str, tuple[int, ...]] = {
     "V3": (128, 256, 256),
     "V4": (256, 512, 512),
 }
+
+#: The ways to draw the initial weights (see the module docstring).
+INITIALISATIONS: tuple[str, ...] = ("orthogonal", "torch")
 
 #: Parameters of actor + critic as the paper reports them (1024 inputs, 8 actions).
 PAPER_PARAMETER_COUNTS: dict[str, int] = {"V1": 330_761, "V2": 792_585, "V3": 462_345, "V4": 1_317_897}
@@ -106,6 +113,25 @@ class StackedLinear(nn.Module):
                 self.weight[k].copy_(w.T)
             self.bias.zero_()
 
+    def reset_parameters_torch_default(self, generators: Sequence[torch.Generator]) -> None:
+        """``nn.Linear``'s own initialisation, agent k's drawn from ``generators[k]``.
+
+        Weight ``U(−b, b)`` with ``b = gain·√(3/fan_in)``, ``gain = √(2/(1 + a²))``, ``a = √5``
+        (Kaiming-uniform), i.e. ``b = 1/√fan_in``; then bias ``U(−1/√fan_in, 1/√fan_in)``; drawn in
+        this order in ``nn.Linear``'s ``(fan_out, fan_in)`` layout, so the numbers are those an
+        ``nn.Linear`` would get from the same generator.
+        """
+        _, fan_in, fan_out = self.weight.shape
+        bound = 1.0 / math.sqrt(fan_in)
+        with torch.no_grad():
+            for k, generator in enumerate(generators):
+                w = torch.empty(fan_out, fan_in)
+                nn.init.kaiming_uniform_(w, a=math.sqrt(5.0), generator=generator)
+                self.weight[k].copy_(w.T)
+                b = torch.empty(fan_out)
+                nn.init.uniform_(b, -bound, bound, generator=generator)
+                self.bias[k, 0].copy_(b)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.baddbmm(self.bias, x, self.weight)
 
@@ -119,7 +145,14 @@ class StackedMLP(nn.Module):
             raise ValueError(f"an MLP needs at least an input and an output size, got {list(sizes)}")
         self.layers = nn.ModuleList(StackedLinear(n_agents, fan_in, fan_out) for fan_in, fan_out in pairwise(sizes))
 
-    def reset_parameters(self, generators: Sequence[torch.Generator], output_gain: float) -> None:
+    def reset_parameters(
+        self, generators: Sequence[torch.Generator], output_gain: float, init: str = "orthogonal"
+    ) -> None:
+        """Draw every layer's parameters, layer by layer (see the module docstring for ``init``)."""
+        if init == "torch":
+            for layer in self.layers:
+                layer.reset_parameters_torch_default(generators)
+            return
         for layer in self.layers[:-1]:
             layer.reset_parameters(generators, gain=math.sqrt(2.0))
         self.layers[-1].reset_parameters(generators, gain=output_gain)
@@ -141,6 +174,7 @@ class StackedActorCritic(nn.Module):
             see :data:`MODEL_SIZES`).
         n_actions: number of discrete actions (8 compass headings).
         generators: one ``torch.Generator`` per agent for the initial weights (default: seeds 0..K−1).
+        init: ``"orthogonal"`` (default, SB3's gains) or ``"torch"`` (``nn.Linear``'s own), see the module docstring.
 
     ``logits(obs)`` maps ``(K, B, n_inputs)`` to ``(K, B, n_actions)``; ``value(obs)`` to ``(K, B)``.
     """
@@ -152,8 +186,11 @@ class StackedActorCritic(nn.Module):
         hidden: Sequence[int] = MODEL_SIZES["V4"],
         n_actions: int = 8,
         generators: Sequence[torch.Generator] | None = None,
+        init: str = "orthogonal",
     ) -> None:
         super().__init__()
+        if init not in INITIALISATIONS:
+            raise ValueError(f"unknown initialisation {init!r}; choose one of {list(INITIALISATIONS)}")
         if generators is None:
             generators = [torch.Generator().manual_seed(k) for k in range(n_agents)]
         if len(generators) != n_agents:
@@ -162,8 +199,8 @@ class StackedActorCritic(nn.Module):
         self.actor = StackedMLP(n_agents, (n_inputs, *hidden, n_actions))
         self.critic = StackedMLP(n_agents, (n_inputs, *hidden, 1))
         # Draw order per agent: actor layers first, then critic layers (independent of K).
-        self.actor.reset_parameters(generators, output_gain=0.01)
-        self.critic.reset_parameters(generators, output_gain=1.0)
+        self.actor.reset_parameters(generators, output_gain=0.01, init=init)
+        self.critic.reset_parameters(generators, output_gain=1.0, init=init)
 
     def logits(self, obs: torch.Tensor) -> torch.Tensor:
         """Action logits ``(K, B, n_actions)`` of observations ``(K, B, n_inputs)``."""

@@ -1,18 +1,23 @@
 """Reward presets as data (spec §4), shared by the continuous maze and the gridworld.
 
-========  =======  =======  =====  ===========  ====================
-preset    step     blocked  goal   timeout      time limit is ...
-========  =======  =======  =====  ===========  ====================
-paper     −0.5     −1       +10    (step rule)  truncation
-fairis    −0.5     −1       −0.5   −1           terminal *and* truncation
-classic   0        0        +1     (step rule)  truncation
-========  =======  =======  =====  ===========  ====================
+==========  =======  =======  =====  ===========  ====================
+preset      step     blocked  goal   timeout      time limit is ...
+==========  =======  =======  =====  ===========  ====================
+paper       −0.5     −1       +10    (step rule)  truncation
+fairis      −0.5     −1       −0.5   −1           terminal *and* truncation
+classic     0        0        +1     (step rule)  truncation
+fairis_ppo  −1       −2       +100   0            terminal *and* truncation
+==========  =======  =======  =====  ===========  ====================
 
 ``paper`` is the paper's text: a large penalty for hitting a wall, a reward at the goal,
 a small penalty otherwise. ``fairis`` is what the authors' code did: its +10 was
 overwritten by −0.5 on the goal step (reaching the goal only ended the episode), the
 step that hit the time limit paid −1 and was stored as terminal. ``classic`` is the
 reward of Sutton, Precup & Singh (1999) and Bacon et al. (2017) on the four-rooms grid.
+``fairis_ppo`` is the environment the authors' PPO most likely trained in (inferred from a
+later copy of their PPO script, docs/paper_setup.md §10): −1 per step, −2 for a blocked
+move, +100 at the goal, 0 on the step that hits the time limit, which counts as done (their PPO
+horizon was 2500 steps: ``PPOConfig.max_episode_steps``, not part of the reward).
 
 A user reward is a :class:`RewardSpec` or a dict of its fields.
 """
@@ -70,6 +75,7 @@ REWARD_PRESETS: dict[str, RewardSpec] = {
     "paper": RewardSpec(step=-0.5, blocked=-1.0, goal=10.0),
     "fairis": RewardSpec(step=-0.5, blocked=-1.0, goal=-0.5, timeout=-1.0, timeout_is_terminal=True),
     "classic": RewardSpec(step=0.0, blocked=0.0, goal=1.0),
+    "fairis_ppo": RewardSpec(step=-1.0, blocked=-2.0, goal=100.0, timeout=0.0, timeout_is_terminal=True),
 }
 
 
