@@ -13,14 +13,79 @@ option-critic|ppo`` trains deep agents batched over seeds into a resumable run f
 from __future__ import annotations
 
 import argparse
+import math
+import os
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
+from hrl_teach.errors import UserError
+
 __all__ = ["main"]
+
+#: What ``hrl-teach --help`` says first (the module docstring is for the docs, with markup).
+_DESCRIPTION = (
+    "Hierarchical reinforcement learning, from tabular options to deep Option-Critic and PPO: draw and check "
+    "mazes, reproduce the classic tabular figures and the paper's experiments, train deep agents, check "
+    "homework. 'hrl-teach COMMAND --help' explains each command."
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is one line (the problem, then where the options are listed), exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}; see '{self.prog} --help'\n")
+
+
+def _output_folder(path: Path, flag: str) -> Path:
+    """``path`` as a folder this process can write into, created with its parents if missing.
+
+    A file in its place, or a folder that cannot be created or written, is a :class:`UserError`
+    (checked before any work starts, so a long run never fails at its end).
+    """
+    for part in (path, *path.parents):
+        if part.exists() and not part.is_dir():
+            what = "is a file, not a folder" if part == path else f"cannot be a folder: {str(part)!r} is a file"
+            raise UserError(f"{flag} {str(path)!r} {what}; give a folder (it is created if missing)")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise UserError(
+            f"{flag} {str(path)!r} cannot be written ({exc.strerror or exc}); choose a folder you may write to"
+        ) from None
+    return path
+
+
+def _output_file(path: Path, flag: str, formats: dict[str, str]) -> Path:
+    """``path`` as a picture file to write: its folder must exist and be writable, its suffix a known format."""
+    if not path.suffix:
+        path = path.with_suffix(".png")
+    if path.suffix[1:].lower() not in formats:
+        raise UserError(
+            f"{flag} {str(path)!r}: matplotlib cannot write {path.suffix!r} files; end the name with one of "
+            f"{', '.join('.' + f for f in sorted(formats))}"
+        )
+    folder = path.parent
+    if not folder.is_dir():
+        what = "is a file" if folder.exists() else "does not exist"
+        raise UserError(f"{flag} {str(path)!r}: its folder {str(folder)!r} {what}; create the folder or choose another")
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise UserError(
+            f"{flag} {str(path)!r}: folder {str(folder)!r} cannot be written ({exc.strerror or exc}); "
+            "choose a folder you may write to"
+        ) from None
+    return path
 
 
 def _cmd_mazes(args: argparse.Namespace) -> int:
@@ -38,31 +103,26 @@ def _cmd_mazes(args: argparse.Namespace) -> int:
 
 
 def _cmd_check_maze(args: argparse.Namespace) -> int:
-    from hrl_teach.envs.mazes import MazeError, load_maze
+    from hrl_teach.envs.mazes import load_maze
 
-    try:
-        maze = load_maze(args.path)
-    except MazeError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    maze = load_maze(args.path)  # a MazeError names the problem; main prints it
     print(f"{args.path}: maze {maze.name!r} is valid ({len(maze.walls)} walls; the goal is reachable)")
     return 0
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
-    from hrl_teach.envs.mazes import MazeError, get_maze, load_maze
+    from hrl_teach.envs.mazes import resolve_maze
     from hrl_teach.envs.render import plot_maze
 
-    try:
-        maze = load_maze(args.maze) if args.maze.endswith(".json") else get_maze(args.maze)
-    except MazeError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    maze = resolve_maze(args.maze)  # a name or a .json file
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=(7, 5))
-    plot_maze(maze, fig.add_subplot(), show_place_cells=True)
     out = Path(args.out or f"maze_{maze.name}.png")
+    if out.is_dir():
+        out = out / f"maze_{maze.name}.png"
+    out = _output_file(out, "--out", fig.canvas.get_supported_filetypes())
+    plot_maze(maze, fig.add_subplot(), show_place_cells=True)
     fig.savefig(out, dpi=120, bbox_inches="tight")
     print(f"wrote {out}")
     return 0
@@ -117,8 +177,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from hrl_teach.envs.render import draw_maze_figures, plot_maze, plot_path
     from hrl_teach.figures import default_figures_dir
 
-    outdir = Path(args.figures) if args.figures else default_figures_dir()
-    outdir.mkdir(parents=True, exist_ok=True)
+    outdir = _output_folder(Path(args.figures) if args.figures else default_figures_dir(), "--figures")
     print(f"hrl_teach demo: the simulator (figures in {outdir})\n")
     for path in draw_maze_figures(outdir):
         print(f"  drew {path.name}")
@@ -195,30 +254,127 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    if value > _MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"must be at most 10^12, got {_short_number(value)}")
     return value
+
+
+_MAX_COUNT = 10**12  # more steps than any run takes; bigger numbers overflow the counters
+_MAX_SEED = 2**32 - 1
+
+
+def _short_number(value: int) -> str:
+    return f"{value:,}" if abs(value) < 10**20 else f"a {len(str(abs(value)))}-digit number"
+
+
+def _threads(text: str) -> int:
+    """An argparse type: a number of threads, 1 to 256."""
+    value = _positive_int(text)
+    if value > 256:
+        raise argparse.ArgumentTypeError(
+            f"must be at most 256 (this machine has {os.cpu_count()} cores), got {value:,}"
+        )
+    return value
+
+
+def _seed(text: str) -> int:
+    """An argparse type: a seed, a whole number in [0, 2³² − 1]."""
+    try:
+        value = int(text.replace(",", "").replace("_", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a seed is a whole number ≥ 0, got {text!r}") from None
+    if not 0 <= value <= _MAX_SEED:
+        raise argparse.ArgumentTypeError(
+            f"a seed is a whole number from 0 to {_MAX_SEED:,}, got {_short_number(value)}"
+        )
+    return value
+
+
+def _xi(text: str) -> float:
+    """An argparse type: a termination regulariser ξ, a finite number ≥ 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"ξ is a number ≥ 0 such as 0.01, got {text!r}") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"ξ must be a finite number ≥ 0 such as 0.01, got {text!r}")
+    return value
+
+
+def _distinct(values: list, flag: str, what: str) -> list:
+    """``values`` if no value repeats, else a UserError: a repeat would train the same agent twice."""
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        listed = ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in repeated)
+        raise UserError(
+            f"{flag} lists {listed} more than once; each {what} trains its own agents, so give distinct values"
+        )
+    return values
+
+
+def _maze_spec(text: str) -> tuple[str, str]:
+    """``(spec, label)`` of ``--maze``: a maze name, or the path of a .json maze file (checked here).
+
+    The configs store the spec (the name, or the path as given); the label names the default run folder.
+    """
+    from hrl_teach.envs.mazes import MAZE_NAMES, resolve_maze
+
+    resolve_maze(text)  # an unknown name or a bad file is a MazeError naming the fix
+    return text, (text if text in MAZE_NAMES else Path(text).stem)
+
+
+def _xi_field() -> str:
+    """The Option-Critic config's field for ξ (``xi``; ``termination_reg`` in older checkouts)."""
+    from dataclasses import fields
+
+    from hrl_teach.deep import OptionCriticConfig
+
+    return "xi" if "xi" in {f.name for f in fields(OptionCriticConfig)} else "termination_reg"
 
 
 def _train_configs(args: argparse.Namespace) -> list:
     """One config per seed (× per ξ for Option-Critic), from the command line's settings."""
     from hrl_teach.deep import MODEL_SIZES, PPOConfig, preset
 
-    common = {"maze": args.maze}
+    _distinct(args.seeds, "--seeds", "seed")
+    common = {"maze": _maze_spec(args.maze)[0]}
     if args.step_cap is not None:
         common["step_cap"] = args.step_cap
     if args.agent == "ppo":
         if args.xi is not None or args.termination is not None:
-            raise ValueError("--xi and --termination are Option-Critic settings; drop them for ppo")
+            raise UserError("--xi and --termination are Option-Critic settings; drop them for ppo")
         return [PPOConfig(seed=s, hidden=MODEL_SIZES[args.size], **common) for s in args.seeds]
     if args.size != "V4":
-        raise ValueError("--size picks a PPO network (V1–V4); Option-Critic uses the paper's network")
+        raise UserError("--size picks a PPO network (V1–V4); Option-Critic uses the paper's network: drop --size")
     if args.termination is not None:
         common["termination"] = args.termination
-    xis = [None] if args.xi is None else args.xi
-    return [
-        preset("paper", seed=s, **common, **({} if xi is None else {"termination_reg": xi}))
-        for xi in xis
-        for s in args.seeds
-    ]
+    xis = [None] if args.xi is None else _distinct(args.xi, "--xi", "ξ")
+    field = _xi_field()
+    return [preset("paper", seed=s, **common, **({} if xi is None else {field: xi})) for xi in xis for s in args.seeds]
+
+
+def _check_run_folder(out: Path) -> None:
+    """A run folder's ``job.json`` and ``checkpoint.pt``, if there, must be what ``train`` wrote (else a UserError).
+
+    The runner reads them; a damaged one would otherwise end in a JSON or unpickling traceback.
+    """
+    import json
+    import zipfile
+
+    fix = "delete the file, or run again with --fresh to start this run over"
+    job = out / "job.json"
+    if job.is_file():
+        try:
+            saved = json.loads(job.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, ValueError, RecursionError):
+            raise UserError(f"{job} is not the job description hrl-teach writes (not JSON); {fix}") from None
+        if not (
+            isinstance(saved, dict) and isinstance(saved.get("kind"), str) and isinstance(saved.get("configs"), list)
+        ):
+            raise UserError(f"{job} is not the job description hrl-teach writes (no kind and configs); {fix}")
+    checkpoint = out / "checkpoint.pt"
+    if checkpoint.is_file() and not zipfile.is_zipfile(checkpoint):
+        raise UserError(f"{checkpoint} is not a checkpoint hrl-teach wrote (damaged or another file); {fix}")
 
 
 #: What a run folder holds (``--fresh`` deletes these, nothing else).
@@ -240,35 +396,40 @@ def _cmd_train(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from hrl_teach.experiments.base import results_root
     from hrl_teach.experiments.plots import plot_learning_curves
     from hrl_teach.experiments.runner import train_resumable
 
     try:
         configs = _train_configs(args)
-    except (TypeError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    except UserError:
+        raise
+    except ValueError as exc:  # a config's own check: one line naming the field
+        raise UserError(str(exc)) from None
     import torch
 
     torch.set_num_threads(args.threads)  # the networks are small: more threads only add overhead
-    out = Path(args.out) if args.out else Path("results") / f"{args.agent}-{args.maze}"
+    label = _maze_spec(args.maze)[1]
+    out = _output_folder(Path(args.out) if args.out else results_root() / f"{args.agent}-{label}", "--out")
     if args.fresh:
         for name in _RUN_FILES:
             (out / name).unlink(missing_ok=True)
+    else:
+        _check_run_folder(out)
     print(f"Training {len(configs)} {args.agent} agent(s) on {args.maze} in lockstep; run folder {out}")
     try:
         run = train_resumable(configs, out, checkpoint_every=args.checkpoint_every, max_steps=args.max_steps)
     except FileExistsError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        raise UserError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"\ninterrupted; the same command resumes from the last checkpoint in {out}", file=sys.stderr)
+        return 130
     if run.resumed_from_step:
         print(f"(resumed from the checkpoint at step {run.resumed_from_step:,})")
     episodes = run.episodes
+    xi_column = "xi" if "xi" in run.agents.columns else "termination_reg"
     if args.agent == "option-critic" and args.xi and len(args.xi) > 1:
-        names = {
-            a: f"agent {a} (ξ = {xi:g})"
-            for a, xi in zip(run.agents["agent"], run.agents["termination_reg"], strict=True)
-        }
+        names = {a: f"agent {a} (ξ = {xi:g})" for a, xi in zip(run.agents["agent"], run.agents[xi_column], strict=True)}
         episodes = episodes.assign(run=episodes["agent"].map(names))
     ax = plot_learning_curves(episodes, label="run" if "run" in episodes.columns else "agent")
     ax.set_title(f"{args.agent} on {args.maze}")
@@ -279,6 +440,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         for c in (
             "agent",
             "seed",
+            "xi",
             "termination_reg",
             "converged",
             "convergence_steps",
@@ -361,12 +523,15 @@ def _cmd_homework(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hrl-teach", description=__doc__.split("\n\n")[0])
-    sub = parser.add_subparsers(dest="command", required=True)
+    from hrl_teach import __version__
+
+    parser = _Parser(prog="hrl-teach", description=_DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"hrl-teach {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     demo = sub.add_parser("demo", help="draw the mazes, drive the robot through each, measure the simulator")
     demo.add_argument("--figures", help="where to write PNGs (default: the checkout's figures/)")
-    demo.add_argument("--steps", type=int, default=300, help="steps of each random rollout (default 300)")
-    demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    demo.add_argument("--steps", type=_positive_int, default=300, help="steps of each random rollout (default 300)")
+    demo.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     demo.add_argument("--fast", action="store_true", help="shorter throughput measurement")
     demo.set_defaults(func=_cmd_demo)
     mazes = sub.add_parser("mazes", help="list the mazes")
@@ -376,7 +541,9 @@ def build_parser() -> argparse.ArgumentParser:
     check.set_defaults(func=_cmd_check_maze)
     render = sub.add_parser("render", help="draw one maze (a name or a .json file) to PNG")
     render.add_argument("maze")
-    render.add_argument("--out", help="output PNG (default maze_<name>.png)")
+    render.add_argument(
+        "--out", help="output picture: .png (default maze_<name>.png), .svg, .pdf, ...; a folder: that file in it"
+    )
     render.set_defaults(func=_cmd_render)
     figures = sub.add_parser("figures", help="reproduce the classic tabular figures (Sutton 1999, Bacon 2017)")
     figures.add_argument("--fast", action="store_true", help="small sizes (HRL_TEACH_FAST=1)")
@@ -390,19 +557,21 @@ def build_parser() -> argparse.ArgumentParser:
         "command resumes from the last checkpoint and ends where an uninterrupted run would.",
     )
     train.add_argument("agent", choices=_AGENTS)
-    train.add_argument("--maze", default="four_rooms", help="maze name (hrl-teach mazes; default four_rooms)")
-    train.add_argument("--seeds", type=int, nargs="+", default=[0], help="one agent per seed (default 0)")
-    train.add_argument("--xi", type=float, nargs="+", help="Option-Critic termination regulariser(s) ξ")
+    train.add_argument(
+        "--maze", default="four_rooms", help="a maze name (hrl-teach mazes) or a .json maze file (default four_rooms)"
+    )
+    train.add_argument("--seeds", type=_seed, nargs="+", default=[0], help="one agent per seed (default 0)")
+    train.add_argument("--xi", type=_xi, nargs="+", help="Option-Critic termination regulariser(s) ξ ≥ 0")
     train.add_argument("--termination", choices=("learned", "every_step", "handset"), help="Option-Critic mode")
     train.add_argument("--size", default="V4", choices=("V1", "V2", "V3", "V4"), help="PPO network (default V4)")
     train.add_argument("--step-cap", type=_positive_int, help="stop each agent after this many steps (default 500,000)")
     train.add_argument("--max-steps", type=_positive_int, help="stop this call after this many steps (resume later)")
     train.add_argument("--checkpoint-every", type=_positive_int, default=50_000, help="steps between checkpoints")
-    train.add_argument("--out", help="run folder (default results/<agent>-<maze>)")
-    train.add_argument("--fresh", action="store_true", help="start over: delete the folder's run files first")
     train.add_argument(
-        "--threads", type=_positive_int, default=1, help="torch threads (default 1: fastest for these nets)"
+        "--out", help="run folder (default RESULTS/<agent>-<maze>, RESULTS: $HRL_TEACH_RESULTS, else results/)"
     )
+    train.add_argument("--fresh", action="store_true", help="start over: delete the folder's run files first")
+    train.add_argument("--threads", type=_threads, default=1, help="torch threads (default 1: fastest for these nets)")
     train.set_defaults(func=_cmd_train)
     experiment = sub.add_parser(
         "experiment",
@@ -420,7 +589,12 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("--quiet", action="store_true", help="no progress bars")
     experiment.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
     experiment.set_defaults(func=_cmd_experiment)
-    homework = sub.add_parser("homework", help="check or grade exercises (python -m hrl_teach.homework)")
+    homework = sub.add_parser(
+        "homework",
+        help="check or grade exercises (python -m hrl_teach.homework)",
+        description="Check or grade exercises: 'hrl-teach homework list', 'hrl-teach homework check --help', "
+        "'hrl-teach homework grade --help'.",
+    )
     homework.add_argument("rest", nargs=argparse.REMAINDER, help="arguments of python -m hrl_teach.homework")
     homework.set_defaults(func=_cmd_homework)
     from hrl_teach.course.cli import add_course_parser
@@ -429,9 +603,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _fail(message: str) -> int:
+    """Print ``hrl-teach: error: <message>`` (one line) and return the exit status 2."""
+    print(f"hrl-teach: error: {' '.join(str(message).split())}", file=sys.stderr)
+    return 2
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; bad input (any :class:`UserError`, or a path the system refuses) is one line and exit 2."""
     args = build_parser().parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except UserError as exc:
+        return _fail(str(exc))
+    except OSError as exc:
+        if exc.filename is None:  # not about a path: a bug, keep its traceback
+            raise
+        return _fail(
+            f"cannot use {str(exc.filename)!r}: {exc.strerror or exc}; check that the path exists and that you may "
+            "read and write there"
+        )
 
 
 if __name__ == "__main__":

@@ -22,6 +22,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from functools import cache, cached_property
+from os import PathLike
 from pathlib import Path
 from typing import Any
 
@@ -526,7 +527,8 @@ def get_maze(name: str) -> Maze:
     """One of the paper's mazes by name (see :data:`MAZE_NAMES`)."""
     if name not in _PAPER_MAZES:
         raise MazeError(
-            f"unknown maze {name!r}; choose one of {list(MAZE_NAMES)}, or load your own with load_maze(path)"
+            f"unknown maze {name!r}; choose one of {list(MAZE_NAMES)} (hrl-teach mazes), or give the path of a "
+            ".json maze file (load_maze)"
         )
     return Maze(name=name, **_PAPER_MAZES[name], check_reachable=False)
 
@@ -577,9 +579,11 @@ def resolve_maze(spec: str | Path | Maze) -> Maze:
     if isinstance(spec, Maze):
         return spec
     text = str(spec)
-    if text.endswith(".json"):
+    if text in _PAPER_MAZES:
+        return get_maze(text)
+    if text.endswith(".json") or isinstance(spec, PathLike) or Path(text).is_file():
         return load_maze(text)
-    return get_maze(text)
+    return get_maze(text)  # an unknown name: the error lists the names
 
 
 def save_maze(maze: Maze, path: str | Path) -> Path:
