@@ -192,7 +192,7 @@ CONF_OVERRIDES = """
 # --- hrl_teach.course.build
 extensions = [e for e in extensions if e != "sphinx_thebe"]
 # Without a default the theme's first script reads an empty mode and logs a console error.
-html_theme_options["default_mode"] = "auto"
+html_context = {**globals().get("html_context", {}), "default_mode": "auto"}
 """
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
@@ -44,6 +45,17 @@ def add_course_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 
 def run_course(args: argparse.Namespace) -> int:
+    """Run the subcommand; bad input is one line ``hrl-teach: error: ...`` and exit status 2."""
+    from hrl_teach.errors import UserError
+
+    try:
+        return _run(args)
+    except UserError as exc:
+        print(f"hrl-teach: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+
+
+def _run(args: argparse.Namespace) -> int:
     if args.course_command == "release":
         from hrl_teach.course.editions import release
 

@@ -56,8 +56,8 @@ _SOURCE_MAGIC = re.compile(r"^\s*(%(psource|pfile|pinfo2|load)\b|.*\?\?\s*$)", r
 MIN_LINE_CHARS = 16
 #: A text shows a reference when it holds at least this share of the reference's fingerprint lines ...
 LEAK_SHARE = 0.6
-#: ... and at least this many of them.
-LEAK_MIN_LINES = 3
+#: ... and at least this many of them (a reference with fewer distinctive lines has no fingerprint).
+LEAK_MIN_LINES = 2
 
 
 @dataclass(frozen=True)
