@@ -336,3 +336,12 @@ def test_tiny_course_builds_and_passes_the_browser_check(tmp_path, refs):
         "02-the-paper-s-experiments.png",
         "03-reference.png",
     ]
+
+
+# =========================================================================== docs/paper_setup.md
+def test_paper_setup_has_sections_1_to_10_and_cites_nothing_outside_the_repository():
+    text = (ROOT / "docs" / "paper_setup.md").read_text(encoding="utf-8")
+    headings = [line.split()[1] for line in text.splitlines() if line.startswith("## §")]
+    assert headings == [f"§{n}" for n in range(1, 11)]
+    for page in (ROOT / "docs").glob("*.md"):
+        assert "shared/" not in page.read_text(encoding="utf-8"), f"{page.name} points outside the repository"
