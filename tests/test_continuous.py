@@ -540,3 +540,11 @@ def test_a_json_maze_path_works_wherever_a_name_does(tmp_path):
         )
     with pytest.raises(UserError, match="does not exist"):
         ContinuousMaze(tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize("size", [(10**6, 10**6), (float("inf"), 100), (8, 8)])
+def test_render_sizes_are_bounded(size):
+    from hrl_teach.envs.render import render_rgb
+
+    with pytest.raises(UserError, match="size must be"):
+        render_rgb(get_maze("four_rooms"), (0.0, -4.0), 0.0, size=size)

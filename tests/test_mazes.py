@@ -178,6 +178,7 @@ def write_maze(tmp_path, **overrides):
         (dict(place_cells_per_side=int("9" * 401)), "place_cells_per_side a 401-digit number means about 10.801 place"),
         (dict(place_cells_per_side=100_000), r"10,000,000,000 place cells, 37.3 GiB .* at most 256 a side"),
         (dict(description=["a", "list"]), "description must be a string"),
+        (dict(walls=[[0, 0, 0.1, 0]] * 1001), "the maze has 1,001 walls; at most 1,000 .every move checks every wall."),
     ],
 )
 def test_out_of_range_numbers_in_a_file_are_maze_errors(tmp_path, overrides, message):
@@ -228,3 +229,15 @@ def test_resolve_maze_takes_a_name_a_json_path_or_a_maze(tmp_path):
     assert resolve_maze(str(path)) == resolve_maze(path) == resolve_maze("four_rooms") == get_maze("four_rooms")
     maze = simple()
     assert resolve_maze(maze) is maze
+
+
+def test_a_json_maze_works_in_the_gridworld_too(tmp_path):
+    from hrl_teach.envs.grid import GridMaze
+
+    path = save_maze(get_maze("one_room_large_obstacle"), tmp_path / "large.json")
+    by_name, by_path = GridMaze.from_maze("one_room_large_obstacle"), GridMaze.from_maze(path)
+    assert by_path.n_states == by_name.n_states and (by_path.move_to == by_name.move_to).all()
+    with pytest.raises(MazeError, match="does not exist"):
+        GridMaze.from_maze(tmp_path / "missing.json")
+    with pytest.raises(MazeError, match="unknown maze 'five_rooms'; choose one of"):
+        GridMaze.from_maze("five_rooms")

@@ -73,6 +73,7 @@ import math
 from collections import deque
 from dataclasses import dataclass, replace
 from functools import cached_property
+from os import PathLike
 from typing import Any, ClassVar
 
 import gymnasium
@@ -81,8 +82,9 @@ from gymnasium import spaces
 from numba import njit
 
 from hrl_teach.envs import kernels
-from hrl_teach.envs.mazes import MAZE_NAMES, Maze, MazeError, get_maze
+from hrl_teach.envs.mazes import MAZE_NAMES, Maze, MazeError, resolve_maze
 from hrl_teach.envs.rewards import RewardSpec, resolve_reward
+from hrl_teach.errors import UserError
 
 __all__ = [
     "ACTION_NAMES_4",
@@ -153,8 +155,12 @@ _RESET_OPTIONS = ("start",)
 Cell = tuple[int, int]
 
 
-class InvalidGridAction(gymnasium.error.InvalidAction, ValueError):
+class InvalidGridAction(gymnasium.error.InvalidAction, UserError):
     """An action that is not an integer in ``[0, n_actions)``."""
+
+
+class GridTooLarge(UserError, MemoryError):
+    """A dense model (``P``) that would not fit in memory; the message says how large and what to do."""
 
 
 # --------------------------------------------------------------------------- numba kernels
@@ -242,9 +248,9 @@ def _lattice_axis(start: float, lo: float, hi: float, h: float) -> tuple[np.ndar
 
 def _check_cell_size(cell_size: Any) -> float:
     if isinstance(cell_size, bool) or not isinstance(cell_size, (int, float, np.integer, np.floating)):
-        raise ValueError(f"cell_size must be a positive number of metres, got {type(cell_size).__name__} {cell_size!r}")
+        raise UserError(f"cell_size must be a positive number of metres, got {type(cell_size).__name__} {cell_size!r}")
     if not (0 < cell_size < math.inf):
-        raise ValueError(f"cell_size must be a positive, finite number of metres, got {cell_size!r}")
+        raise UserError(f"cell_size must be a positive, finite number of metres, got {cell_size!r}")
     return float(cell_size)
 
 
@@ -254,7 +260,7 @@ def _layout_from_maze(maze: Maze, cell_size: float) -> _Layout:
     xs, start_col = _lattice_axis(maze.start[0], x_min, x_max, cell_size)
     ys_up, start_j = _lattice_axis(maze.start[1], y_min, y_max, cell_size)
     if len(xs) * len(ys_up) > _MAX_LATTICE_NODES:
-        raise ValueError(
+        raise UserError(
             f"cell_size {cell_size} m gives a {len(ys_up)} × {len(xs)} lattice on arena {maze.arena}, more than "
             f"{_MAX_LATTICE_NODES} nodes; use a larger cell_size"
         )
@@ -304,18 +310,18 @@ def _layout_from_maze(maze: Maze, cell_size: float) -> _Layout:
 def _parse_ascii(text: str) -> tuple[np.ndarray, list[Cell], list[Cell]]:
     """``(free, goal_cells, start_cells)`` of an ASCII picture (legend: :data:`_ASCII_LEGEND`)."""
     if not isinstance(text, str):
-        raise ValueError(f"an ASCII layout must be a string, got {type(text).__name__}")
+        raise UserError(f"an ASCII layout must be a string, got {type(text).__name__}")
     lines = text.split("\n")
     while lines and not lines[0].strip():
         lines.pop(0)
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:
-        raise ValueError(f"the ASCII layout is empty; draw the grid with {_ASCII_LEGEND}")
+        raise UserError(f"the ASCII layout is empty; draw the grid with {_ASCII_LEGEND}")
     width = len(lines[0])
     for r, line in enumerate(lines):
         if len(line) != width:
-            raise ValueError(
+            raise UserError(
                 f"every row of an ASCII layout must have the same length: row 0 has {width} characters, "
                 f"row {r} has {len(line)} ({line!r}); pad it with wall or free characters"
             )
@@ -327,16 +333,16 @@ def _parse_ascii(text: str) -> tuple[np.ndarray, list[Cell], list[Cell]]:
             if ch in _WALL_CHARS:
                 continue
             if ch not in _FREE_CHARS + _GOAL_CHAR + _START_CHAR:
-                raise ValueError(f"unknown character {ch!r} at (row, col) ({r}, {c}); the legend is {_ASCII_LEGEND}")
+                raise UserError(f"unknown character {ch!r} at (row, col) ({r}, {c}); the legend is {_ASCII_LEGEND}")
             free[r, c] = True
             if ch == _GOAL_CHAR:
                 goals.append((r, c))
             elif ch == _START_CHAR:
                 starts.append((r, c))
     if len(starts) > 1:
-        raise ValueError(f"an ASCII layout may mark at most one start 'S', found {len(starts)} at {starts}")
+        raise UserError(f"an ASCII layout may mark at most one start 'S', found {len(starts)} at {starts}")
     if not free.any():
-        raise ValueError("the ASCII layout has no free cell; mark free cells with ' ' or '.'")
+        raise UserError("the ASCII layout has no free cell; mark free cells with ' ' or '.'")
     return free, goals, starts
 
 
@@ -474,7 +480,7 @@ class GridMaze(gymnasium.Env):
         self.reward: RewardSpec = resolve_reward(built.default_reward if reward is None else reward)
         self.max_episode_steps: int | None = self._check_horizon(max_episode_steps)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+            raise UserError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         self.render_mode = render_mode
         self._check_goal_reachable()
 
@@ -504,31 +510,34 @@ class GridMaze(gymnasium.Env):
     def _build_layout(maze: Any, layout: Any, cell_size: Any, name: Any) -> _Layout:
         """Dispatch on the arguments: the classic four-rooms, an ASCII picture, or a :class:`Maze`."""
         if maze is not None and layout is not None:
-            raise ValueError("give either maze= (a Maze or a maze name) or layout= (an ASCII picture), not both")
+            raise UserError("give either maze= (a Maze or a maze name) or layout= (an ASCII picture), not both")
         is_classic = layout is None and (maze is None or (isinstance(maze, str) and maze == "classic_four_rooms"))
         if (is_classic or layout is not None) and cell_size is not None:
-            raise ValueError("cell_size applies to discretised continuous mazes only; ASCII grids have no metres")
+            raise UserError("cell_size applies to discretised continuous mazes only; ASCII grids have no metres")
         if is_classic:
             if name is not None:
-                raise ValueError("name applies to ASCII layouts only; the classic four-rooms is named already")
+                raise UserError("name applies to ASCII layouts only; the classic four-rooms is named already")
             return _classic_layout()
         if layout is not None:
             if name is not None and (not isinstance(name, str) or not name):
-                raise ValueError(f"name must be a non-empty string, got {name!r}")
+                raise UserError(f"name must be a non-empty string, got {name!r}")
             return _layout_from_ascii(layout, name or "ascii_grid")
         if name is not None:
-            raise ValueError("name applies to ASCII layouts only; a discretised maze is named after its Maze")
-        if isinstance(maze, str):
+            raise UserError("name applies to ASCII layouts only; a discretised maze is named after its Maze")
+        if isinstance(maze, (str, PathLike)):
             try:
-                maze = get_maze(maze)
+                maze = resolve_maze(maze)  # a name, or the path of a .json maze file
             except MazeError:
+                if str(maze).endswith(".json") or isinstance(maze, PathLike):
+                    raise  # the file's own problem
                 raise MazeError(
                     f"unknown maze {maze!r}; choose one of {list(GRID_MAZE_NAMES)}, pass a Maze object, "
                     "or draw your own grid with GridMaze.from_ascii(text)"
                 ) from None
         if not isinstance(maze, Maze):
-            raise ValueError(
-                f"maze must be a Maze or one of the names {list(GRID_MAZE_NAMES)}, got {type(maze).__name__}"
+            raise UserError(
+                f"maze must be a Maze, a .json path or one of the names {list(GRID_MAZE_NAMES)}, "
+                f"got {type(maze).__name__}"
             )
         return _layout_from_maze(maze, _check_cell_size(0.5 if cell_size is None else cell_size))
 
@@ -536,7 +545,7 @@ class GridMaze(gymnasium.Env):
     def _resolve_goal(self, goal: Any, built: _Layout) -> tuple[Cell, ...]:
         if goal is None:
             if not built.default_goals:
-                raise ValueError(
+                raise UserError(
                     f"layout {built.name!r} has no goal: mark goal cells with 'G' or pass goal=(row, col) "
                     "or a sequence of cells"
                 )
@@ -544,7 +553,7 @@ class GridMaze(gymnasium.Env):
         if isinstance(goal, str):
             if goal not in built.goal_presets:
                 allowed = sorted(built.goal_presets) or "none on this layout"
-                raise ValueError(
+                raise UserError(
                     f"unknown goal preset {goal!r} for {built.name!r}; presets: {allowed}; "
                     "or pass goal=(row, col) or a sequence of cells"
                 )
@@ -554,16 +563,16 @@ class GridMaze(gymnasium.Env):
             return (self._as_cell(goal, "goal"),)
         if arr.ndim == 2 and arr.shape[1] == 2 and arr.shape[0] > 0:
             return tuple(self._as_cell(c, "goal") for c in goal)
-        raise ValueError(f"goal must be None, a preset name, a (row, col) pair or a sequence of them, got {goal!r}")
+        raise UserError(f"goal must be None, a preset name, a (row, col) pair or a sequence of them, got {goal!r}")
 
     def _resolve_start(self, start: Any, built: _Layout) -> Cell | None:
         if start is None:
             start = built.default_start if built.default_start is not None else "random"
         if isinstance(start, str):
             if start != "random":
-                raise ValueError(f"start must be None, 'random' or a (row, col) cell, got {start!r}")
+                raise UserError(f"start must be None, 'random' or a (row, col) cell, got {start!r}")
             if self._is_goal.all():
-                raise ValueError("every state is a goal, so no start is left; choose fewer goal cells")
+                raise UserError("every state is a goal, so no start is left; choose fewer goal cells")
             return None
         return self._check_start_cell(start)
 
@@ -571,24 +580,24 @@ class GridMaze(gymnasium.Env):
         cell = self._as_cell(start, "start")
         s = self._state_of(cell, "start")
         if self._is_goal[s]:
-            raise ValueError(f"start {cell} is a goal cell; start somewhere else (goal states: {self._goal_cells()})")
+            raise UserError(f"start {cell} is a goal cell; start somewhere else (goal states: {self._goal_cells()})")
         return cell
 
     @staticmethod
     def _as_cell(value: Any, what: str) -> Cell:
         if not isinstance(value, (tuple, list, np.ndarray)) or len(value) != 2:
-            raise ValueError(f"{what} must be a (row, col) pair of integers, got {value!r}")
+            raise UserError(f"{what} must be a (row, col) pair of integers, got {value!r}")
         for v in value:
             if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)):
-                raise ValueError(f"{what} must be a (row, col) pair of integers, got {value!r}")
+                raise UserError(f"{what} must be a (row, col) pair of integers, got {value!r}")
         return int(value[0]), int(value[1])
 
     @staticmethod
     def _check_slip(slip: Any) -> float:
         if isinstance(slip, bool) or not isinstance(slip, (int, float, np.integer, np.floating)):
-            raise ValueError(f"slip must be a probability in [0, 1], got {type(slip).__name__} {slip!r}")
+            raise UserError(f"slip must be a probability in [0, 1], got {type(slip).__name__} {slip!r}")
         if not (0.0 <= slip <= 1.0):
-            raise ValueError(f"slip must be a probability in [0, 1], got {slip!r}")
+            raise UserError(f"slip must be a probability in [0, 1], got {slip!r}")
         return float(slip)
 
     @staticmethod
@@ -596,7 +605,7 @@ class GridMaze(gymnasium.Env):
         if steps is None:
             return None
         if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-            raise ValueError(f"max_episode_steps must be a positive integer or None (no limit), got {steps!r}")
+            raise UserError(f"max_episode_steps must be a positive integer or None (no limit), got {steps!r}")
         return int(steps)
 
     @staticmethod
@@ -637,7 +646,7 @@ class GridMaze(gymnasium.Env):
         """
         if start is None:
             if self.start_cell is None:
-                raise ValueError(f"{self.name!r} has a random start: pass start=(row, col)")
+                raise UserError(f"{self.name!r} has a random start: pass start=(row, col)")
             start = self.start_cell
         source = self._state_of(self._as_cell(start, "start"), "start")
         came_from = {source: (-1, -1)}
@@ -666,13 +675,13 @@ class GridMaze(gymnasium.Env):
         row, col = cell
         height, width = self.free.shape
         if not (0 <= row < height and 0 <= col < width):
-            raise ValueError(
+            raise UserError(
                 f"{what} {cell} is outside the grid: rows go 0..{height - 1} (north to south), "
                 f"cols 0..{width - 1} (west to east)"
             )
         s = int(self._index[row, col])
         if s < 0:
-            raise ValueError(f"{what} {cell} is a wall, not a state; choose a free cell (see env.free)")
+            raise UserError(f"{what} {cell} is a wall, not a state; choose a free cell (see env.free)")
         return s
 
     def cell_of(self, s: int) -> Cell:
@@ -683,7 +692,7 @@ class GridMaze(gymnasium.Env):
     def position_of(self, s: int) -> tuple[float, float]:
         """The ``(x, y)`` in metres of state ``s`` (discretised mazes only)."""
         if self._positions is None:
-            raise ValueError(f"{self.name!r} is an ASCII grid: its cells have no position in metres")
+            raise UserError(f"{self.name!r} is an ASCII grid: its cells have no position in metres")
         s = self._check_state(s)
         return float(self._positions[s, 0]), float(self._positions[s, 1])
 
@@ -691,14 +700,14 @@ class GridMaze(gymnasium.Env):
     def positions(self) -> np.ndarray:
         """``(S, 2)`` array of ``(x, y)`` in metres (discretised mazes only)."""
         if self._positions is None:
-            raise ValueError(f"{self.name!r} is an ASCII grid: its cells have no position in metres")
+            raise UserError(f"{self.name!r} is an ASCII grid: its cells have no position in metres")
         return self._positions
 
     def _check_state(self, s: Any) -> int:
         if isinstance(s, (bool, np.bool_)) or not isinstance(s, (int, np.integer)):
-            raise ValueError(f"a state must be an integer in [0, {self.n_states}), got {type(s).__name__} {s!r}")
+            raise UserError(f"a state must be an integer in [0, {self.n_states}), got {type(s).__name__} {s!r}")
         if not (0 <= s < self.n_states):
-            raise ValueError(f"state {s} is out of range; states are 0..{self.n_states - 1}")
+            raise UserError(f"state {s} is out of range; states are 0..{self.n_states - 1}")
         return int(s)
 
     def _goal_cells(self) -> list[Cell]:
@@ -710,7 +719,7 @@ class GridMaze(gymnasium.Env):
         """``(S, A, S)`` transition probabilities ``P[s, a, s′]`` (module docstring); goals absorbing."""
         n_s, n_a = self.n_states, self.n_actions
         if n_s * n_a * n_s * 8 > _MAX_P_BYTES:
-            raise MemoryError(
+            raise GridTooLarge(
                 f"P would hold {n_s}×{n_a}×{n_s} float64 ({n_s * n_a * n_s * 8 / 1024**3:.1f} GiB); "
                 "use a larger cell_size, or move_to/move_blocked/direction_probs directly"
             )
@@ -756,10 +765,10 @@ class GridMaze(gymnasium.Env):
         if options is None:
             return self.start_cell
         if not isinstance(options, dict):
-            raise ValueError(f"options must be a dict or None, got {type(options).__name__}")
+            raise UserError(f"options must be a dict or None, got {type(options).__name__}")
         unknown = sorted(set(options) - set(_RESET_OPTIONS))
         if unknown:
-            raise ValueError(f"unknown reset option(s) {unknown}; allowed keys are {list(_RESET_OPTIONS)}")
+            raise UserError(f"unknown reset option(s) {unknown}; allowed keys are {list(_RESET_OPTIONS)}")
         if options.get("start") is None:
             return self.start_cell
         return self._check_start_cell(options["start"])

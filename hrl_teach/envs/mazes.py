@@ -36,6 +36,7 @@ __all__ = [
     "MAX_ARENA_SIDE",
     "MAX_MAZE_FILE_BYTES",
     "MAX_PLACE_CELLS_PER_SIDE",
+    "MAX_WALLS",
     "MAZE_NAMES",
     "ROBOT",
     "Maze",
@@ -100,6 +101,8 @@ _REACHABILITY_RESOLUTION = 0.05  # metres; positions closer than this are merged
 MAX_ARENA_SIDE = 40.0
 #: The largest place-cell grid side: 256 × 256 = 65,536 cells, 256 KiB a float32 observation.
 MAX_PLACE_CELLS_PER_SIDE = 256
+#: The most inner walls: every move checks every wall (the reachability check of 1,000 takes seconds).
+MAX_WALLS = 1000
 #: The largest maze file read, bytes (the paper's mazes take under 2 kB).
 MAX_MAZE_FILE_BYTES = 10 * 2**20
 
@@ -231,6 +234,11 @@ class Maze:
             arr = arr.reshape(0, 4)
         if arr.ndim != 2 or arr.shape[1] != 4:
             raise MazeError(f"walls must have shape (W, 4) with rows x1, y1, x2, y2; got shape {arr.shape}")
+        if len(arr) > MAX_WALLS:
+            raise MazeError(
+                f"the maze has {len(arr):,} walls; at most {MAX_WALLS:,} (every move checks every wall): "
+                "join collinear walls or simplify the maze"
+            )
         x_min, x_max, y_min, y_max = self.arena
         tol = 1e-9
         for i, (x1, y1, x2, y2) in enumerate(arr):

@@ -45,6 +45,7 @@ from matplotlib.ticker import FuncFormatter, MaxNLocator
 
 from hrl_teach.envs import kernels
 from hrl_teach.envs.mazes import MAZE_NAMES, Maze, get_maze
+from hrl_teach.errors import UserError
 
 __all__ = [
     "ROBOT_RADIUS",
@@ -100,7 +101,7 @@ def option_colors(n_options: int, cmap: str | Colormap = "tab10") -> np.ndarray:
     colours, so option 0 is always the same colour; any other map is sampled evenly.
     """
     if n_options < 1:
-        raise ValueError(f"n_options must be at least 1, got {n_options}")
+        raise UserError(f"n_options must be at least 1, got {n_options}")
     cmap = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
     if isinstance(cmap, ListedColormap) and cmap.N >= n_options and cmap.N <= 20:
         return np.asarray(cmap(np.arange(n_options)))
@@ -276,7 +277,7 @@ def _lidar_artists(
     """Add lidar rays and their hit points to ``ax``; returns them."""
     ranges = np.asarray(ranges, dtype=float)
     if ranges.ndim != 1 or ranges.size == 0:
-        raise ValueError(f"ranges must be a non-empty 1-D array of metres, got shape {ranges.shape}")
+        raise UserError(f"ranges must be a non-empty 1-D array of metres, got shape {ranges.shape}")
     ends = _ray_ends(position, heading, ranges)
     origin = np.broadcast_to(np.asarray(position, dtype=float)[:2], ends.shape)
     rays = LineCollection(
@@ -312,24 +313,24 @@ def _validated_path(positions: Any, options: Any, n_options: int | None) -> tupl
     """Positions as ``(T, 2)`` floats and options as one int per segment, or ``None``; plus ``n_options``."""
     positions = np.asarray(positions, dtype=float)
     if positions.ndim != 2 or positions.shape[1] != 2:
-        raise ValueError(f"positions must have shape (T, 2) in metres, got {positions.shape}")
+        raise UserError(f"positions must have shape (T, 2) in metres, got {positions.shape}")
     if options is None:
         return positions, None, 0
     options = np.asarray(options)
     t = positions.shape[0]
     if options.ndim != 1 or options.shape[0] not in (t - 1, t):
-        raise ValueError(
+        raise UserError(
             f"options must give one option per segment (T − 1 = {t - 1}) or per point (T = {t}), "
             f"got shape {options.shape}"
         )
     if options.size and (not np.issubdtype(options.dtype, np.integer) or options.min() < 0):
-        raise ValueError("options must be non-negative integers (the option active on each step)")
+        raise UserError("options must be non-negative integers (the option active on each step)")
     options = options[: max(t - 1, 0)].astype(int)  # per point: segment i is driven by the option at point i
     inferred = int(options.max()) + 1 if options.size else 1
     if n_options is None:
         n_options = inferred
     elif n_options < inferred:
-        raise ValueError(f"n_options = {n_options} but the path uses option {inferred - 1}")
+        raise UserError(f"n_options = {n_options} but the path uses option {inferred - 1}")
     return positions, options, n_options
 
 
@@ -414,10 +415,12 @@ def _checked_size(size: Sequence[int]) -> tuple[int, int]:
     """``size`` as ``(width, height)`` positive ints."""
     try:
         width, height = (int(v) for v in size)
-    except (TypeError, ValueError):
-        raise ValueError(f"size must be (width, height) in pixels, got {size!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise UserError(f"size must be (width, height) in pixels, got {size!r}") from None
     if width < 16 or height < 16:
-        raise ValueError(f"size must be at least 16 × 16 pixels, got {size!r}")
+        raise UserError(f"size must be at least 16 × 16 pixels, got {size!r}")
+    if width > 8192 or height > 8192:
+        raise UserError(f"size must be at most 8192 × 8192 pixels, got {size!r}")
     return width, height
 
 
@@ -498,7 +501,7 @@ def render_rgb(
 def _grid_shape(grid: Any) -> tuple[int, int]:
     free = np.asarray(grid.free, dtype=bool)
     if free.ndim != 2:
-        raise ValueError(f"grid.free must be a 2-D (rows, cols) bool array, got shape {free.shape}")
+        raise UserError(f"grid.free must be a 2-D (rows, cols) bool array, got shape {free.shape}")
     return free.shape
 
 
@@ -590,7 +593,7 @@ def plot_grid_values(
     values = np.asarray(values, dtype=float)
     cells = np.asarray(grid.cells, dtype=int)
     if values.shape != (cells.shape[0],):
-        raise ValueError(f"values must have one entry per state, shape ({cells.shape[0]},), got {values.shape}")
+        raise UserError(f"values must have one entry per state, shape ({cells.shape[0]},), got {values.shape}")
     n_rows, n_cols = _grid_shape(grid)
     image = np.full((n_rows, n_cols), np.nan)
     image[cells[:, 0], cells[:, 1]] = values
@@ -615,7 +618,7 @@ def plot_greedy_arrows(grid: Any, q: Any, ax: Axes | None = None, *, color: Any 
     cells = np.asarray(grid.cells, dtype=int)
     vectors = np.asarray(grid.action_vectors, dtype=float)
     if q.shape != (cells.shape[0], vectors.shape[0]):
-        raise ValueError(f"q must have shape (S, A) = ({cells.shape[0]}, {vectors.shape[0]}), got {q.shape}")
+        raise UserError(f"q must have shape (S, A) = ({cells.shape[0]}, {vectors.shape[0]}), got {q.shape}")
     if ax is None:
         ax = plot_grid(grid)
     states = np.setdiff1d(np.arange(cells.shape[0]), np.asarray(grid.goal_states, dtype=int))
