@@ -470,11 +470,16 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from hrl_teach.experiments.base import Scale, default_results_dir, default_scale
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
     from hrl_teach.paths import default_figures_dir
+    from hrl_teach.stats import judging_words
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
     try:
         scale = Scale.fast() if args.fast else default_scale()
         overrides = {}
+        if args.seeds is not None and args.runs is not None:
+            raise ValueError("give --seeds (the seeds themselves) or --runs (seeds 0 … N − 1), not both")
+        if args.runs is not None:
+            scale = scale.with_runs(args.runs)
         if args.seeds is not None:
             overrides["seeds"] = tuple(args.seeds)
         if args.step_cap is not None:
@@ -512,6 +517,8 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
                     f"  {row.verdict.symbol} {row.claim} — {row.metric}: ours {row.ours}, "
                     f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.reason}"
                 )
+                if judged := judging_words(row._asdict()):
+                    print(f"      {judged}")
             print(f"  (tables, claims and summary.png in {folder})")
     return 0
 
@@ -583,6 +590,9 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument("which", choices=["1", "2", "3", "4", "all"], help="experiment number, or all")
     experiment.add_argument("--fast", action="store_true", help="the fast scale (also HRL_TEACH_FAST=1)")
     experiment.add_argument("--seeds", type=int, nargs="+", help="override the scale's seeds")
+    experiment.add_argument(
+        "--runs", type=_positive_int, help="seeds 0 … N−1 per condition (the paper ran 20 for experiment 2; default 5)"
+    )
     experiment.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
     experiment.add_argument("--out", help="results root (default: the checkout's results/)")
     experiment.add_argument("--fresh", action="store_true", help="start over: delete the experiment's folder first")

@@ -1,65 +1,30 @@
-"""The statsmodels tests named after the paper's claims.
+"""The tests behind every claim of the paper's experiments, ours beside the paper's.
 
-Johnson & Weitzenfeld back each claim with a classical test, and a reproduction should use the
-same ones, so that "the paper found X, we found Y" compares like with like:
+Each test returns one tidy row (a dict); :func:`claims_table` stacks the rows.
 
-* **Experiments 1–3** compare two conditions (e.g. PPO vs Option-Critic), 5 seeds each, on
-  convergence time and path length, with a **two-sample Student t-test** (pooled variance).
-* **Experiment 4** sweeps 11 values of ξ, 5 seeds each, and asks whether convergence time,
-  average option length or shortest path depend on ξ at all, with a **one-way ANOVA**.
+* **The paper's tests**, so that "the paper found X, we found Y" compares like with like:
+  a two-sample **Student t-test** (pooled variance; experiments 1–3) and a **one-way ANOVA**
+  (experiment 4, over ξ), both via statsmodels.
+* **What a reader needs to judge a disagreement** (same row): **Welch's t** (no shared
+  variance), an **exact Mann–Whitney U** (ranks only), a **bootstrap confidence interval** of
+  the difference of means (scipy.stats.bootstrap), **Tukey's HSD** over the ANOVA's groups
+  (which pairs of ξ differ), and the **smallest effect our runs can detect at 80 % power**
+  (statsmodels' TTestIndPower / FTestAnovaPower): Cohen's d for two groups, Cohen's f for
+  an ANOVA, beside the effect we observed.
 
-Student t-test (pooled variance)
---------------------------------
-For groups a and b with sizes n₁, n₂, means x̄₁, x̄₂ and sample variances s₁², s₂²::
-
-    s_p² = ((n₁ − 1)·s₁² + (n₂ − 1)·s₂²) / (n₁ + n₂ − 2)        pooled variance
-    t    = (x̄₁ − x̄₂) / (s_p · √(1/n₁ + 1/n₂))
-    df   = n₁ + n₂ − 2
-    p    = 2 · P(T_df ≥ |t|)                                      two-sided
-
-It assumes both groups share one variance. Welch's test drops that assumption (it uses
-s₁²/n₁ + s₂²/n₂ and Welch–Satterthwaite df); the two agree when n₁ = n₂ and s₁ = s₂ but not in
-general, so use the pooled test to reproduce the paper's numbers.
-
-One-way ANOVA (equal variances)
--------------------------------
-For k groups, N runs in all, group j with n_j runs and mean x̄_j, grand mean x̄::
-
-    SS_between = Σ_j n_j · (x̄_j − x̄)²                          df_between = k − 1
-    SS_within  = Σ_j Σ_i (x_ij − x̄_j)²                          df_within  = N − k
-    F = (SS_between / (k − 1)) / (SS_within / (N − k))
-    p = P(F_{k−1, N−k} ≥ F)
-
-A small p says *some* group mean differs, not which one. With k = 2 it is the t-test: F = t².
-
-Confidence interval of a mean (for plots)
------------------------------------------
-::
-
-    x̄ ± t_{1−α/2, n−1} · s / √n          α = 1 − confidence
-
-Comparing with the paper
-------------------------
-Each test returns one tidy row (a dict); :func:`claims_table` stacks rows into a DataFrame.
-
-* *direction agrees*: sign(x̄₁ − x̄₂) is the same as in the paper's means.
-* *significance agrees*: (p < α) is the same as (paper's p < α).
-
-Where the paper found a significant difference, a row "agrees" when both agree. Where the
-paper found none (p ≥ α), only the significance is compared ("agrees (neither significant)"):
-the sign of a difference the paper did not find is noise.
-
-With 5 seeds per group the tests have little power, so "significance differs" is often a
-question of sample size rather than a contradiction; the direction is the sturdier check.
-
-Runs with a non-finite value (an agent that never reached the goal has best path length ∞) are
-dropped before testing and counted in the row's ``dropped`` key.
+The verdict (:class:`~hrl_teach.verdict.Verdict`) compares the paper's test with ours: the
+direction (sign of x̄_a − x̄_b against the paper's means) and the significance (p < α on both
+sides). Where the paper found no difference only the significance is compared. A
+disagreement whose observed effect is smaller than the detectable one is UNDERPOWERED, not
+DIFFERS: our seeds could not have seen it reliably either way. Non-finite values (an agent
+that never reached the goal has best path ∞) are dropped first and counted in ``dropped``.
+Each function's docstring gives the equation it computes.
 
 Example::
 
     >>> row = t_test([1, 2, 3], [4, 5, 6], claim="exp1", metric="steps", labels=("PPO", "OC"))
-    >>> round(row["statistic"], 3), row["df"], row["verdict"]
-    (-3.674, 4.0, 'significant (p = 0.021)')
+    >>> round(row["statistic"], 3), row["df"], row["verdict"], row["reason"]
+    (-3.674, 4.0, <Verdict.INCONCLUSIVE: ('?', 'inconclusive')>, 'significant (p = 0.021)')
 """
 
 from __future__ import annotations
@@ -70,12 +35,31 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy import optimize
+from scipy import stats as sps
+from statsmodels.stats.multicomp import pairwise_tukeyhsd
 from statsmodels.stats.oneway import anova_oneway
+from statsmodels.stats.power import FTestAnovaPower, TTestIndPower
 from statsmodels.stats.weightstats import DescrStatsW, ttest_ind
 
 from hrl_teach.verdict import Verdict
 
-__all__ = ["claims_table", "mean_ci", "one_way_anova", "t_test"]
+__all__ = [
+    "POWER",
+    "bootstrap_difference",
+    "claims_table",
+    "detectable_d",
+    "detectable_f",
+    "judging_words",
+    "mann_whitney",
+    "mean_ci",
+    "one_way_anova",
+    "t_test",
+    "tukey_hsd",
+]
+
+#: The power at which :func:`detectable_effect` sizes the smallest effect our runs can detect.
+POWER = 0.8
 
 # Column order of :func:`claims_table`: what is claimed, then the numbers, then the verdict.
 _COLUMNS = [
@@ -90,6 +74,15 @@ _COLUMNS = [
     "p_value",
     "statistic",
     "df",
+    "welch_p",
+    "mann_whitney_u",
+    "mann_whitney_p",
+    "diff_low",
+    "diff_high",
+    "effect",
+    "detectable_effect",
+    "detectable_difference",
+    "tukey",
     "direction_agrees",
     "significance_agrees",
     "verdict",
@@ -182,6 +175,110 @@ def _significance(p: float, paper_p: float | None, alpha: float) -> bool | None:
     return bool((p < alpha) == (paper_p < alpha))
 
 
+# --------------------------------------------------------------------------- what a reader needs to judge a claim
+
+
+def detectable_d(n_a: int, n_b: int, alpha: float = 0.05, power: float = POWER) -> float:
+    """The smallest Cohen's d = |x̄_a − x̄_b| / s_p that a two-sided t-test of n_a against n_b runs detects.
+
+    Solved for d from the power of the pooled t-test, P(|T| > t_{1−α/2, df} | δ = d·√(n_a·n_b/(n_a+n_b)))
+    = ``power``, by ``statsmodels.stats.power.TTestIndPower``. nan when a group has fewer than 2 runs.
+    """
+    if n_a < 2 or n_b < 2:
+        return math.nan
+    return float(TTestIndPower().solve_power(nobs1=n_a, alpha=alpha, power=power, ratio=n_b / n_a))
+
+
+def detectable_f(sizes: Sequence[int], alpha: float = 0.05, power: float = POWER) -> float:
+    """The smallest Cohen's f = √(SS_between / SS_within) that a one-way ANOVA over groups of ``sizes`` detects.
+
+    The power is statsmodels' ``FTestAnovaPower().power`` (noncentral F with λ = f²·N, k − 1 and
+    N − k degrees of freedom); f is found with scipy's ``brentq``, because statsmodels' own solver
+    searches only f < 1, below what a few seeds per group can detect. nan without replicates.
+    """
+    k, n_total = len(sizes), int(sum(sizes))
+    if k < 2 or n_total - k < 1:
+        return math.nan
+    anova_power = FTestAnovaPower()
+
+    def shortfall(f: float) -> float:
+        return float(anova_power.power(effect_size=f, nobs=n_total, alpha=alpha, k_groups=k)) - power
+
+    high = 1.0
+    while shortfall(high) < 0 and high < 1e4:
+        high *= 2
+    return float(optimize.brentq(shortfall, 1e-6, high, xtol=1e-10))
+
+
+def mann_whitney(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, str]:
+    """(U of a, two-sided p, how p was computed) of the Mann–Whitney U test, exact wherever it can be.
+
+    U_a = Σ_i Σ_j [a_i > b_j] + ½·[a_i = b_j]. Without ties p comes from U's exact null
+    distribution (``scipy.stats.mannwhitneyu(method="exact")``); with ties (capped runs) from
+    the exact permutation distribution of U (every split of the pooled runs, up to 100,000),
+    else from the tie-corrected normal approximation.
+    """
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    pooled = np.concatenate([x, y])
+    if np.unique(pooled).size == pooled.size:
+        method, how = "exact", "exact"
+    elif math.comb(pooled.size, x.size) <= 100_000:
+        method, how = sps.PermutationMethod(n_resamples=np.inf), "exact (permutations, ties)"
+    else:
+        method, how = "asymptotic", "normal approximation (ties, too many splits)"
+    result = sps.mannwhitneyu(x, y, alternative="two-sided", method=method)
+    return float(result.statistic), float(min(1.0, result.pvalue)), how
+
+
+def bootstrap_difference(
+    a: Sequence[float], b: Sequence[float], confidence: float = 0.95, *, seed: int = 0
+) -> tuple[float, float]:
+    """The bootstrap ``confidence`` interval (percentile) of x̄_a − x̄_b, each group resampled on its own.
+
+    ``scipy.stats.bootstrap`` with 9,999 resamples from ``np.random.default_rng(seed)``: the same
+    data give the same interval. With a handful of runs per group it is narrower than it should be
+    (the resamples only reshuffle those runs); read it beside the t interval, not instead.
+    """
+    confidence = _check_alpha(confidence, "confidence")
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+
+    def difference(u: np.ndarray, v: np.ndarray, axis: int) -> np.ndarray:
+        return u.mean(axis=axis) - v.mean(axis=axis)
+
+    result = sps.bootstrap(
+        (x, y), difference, vectorized=True, confidence_level=confidence, method="percentile",
+        rng=np.random.default_rng(seed),
+    )  # fmt: skip
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
+
+
+def tukey_hsd(values: Sequence[float], groups: Sequence[Any], alpha: float = 0.05) -> pd.DataFrame:
+    """Tukey's honestly significant difference between every pair of groups (``pairwise_tukeyhsd``).
+
+    |x̄_i − x̄_j| / √(MS_within/2 · (1/n_i + 1/n_j)) against the studentised range q_{k, N−k}:
+    one row per pair (``group1``, ``group2``, ``meandiff`` = x̄_2 − x̄_1, ``p_adj``, ``lower``,
+    ``upper``, ``reject``), the family-wise error held at ``alpha``. Non-finite values are dropped.
+    """
+    alpha = _check_alpha(alpha)
+    x = _as_sample(values, "values")
+    g = np.asarray(groups, dtype=object)
+    if g.shape != x.shape:
+        raise ValueError(f"values and groups must have the same length, got {x.size} and {g.size}")
+    keep = np.isfinite(x)
+    result = pairwise_tukeyhsd(x[keep], g[keep], alpha=alpha)
+    table = result.summary().data
+    frame = pd.DataFrame(table[1:], columns=["group1", "group2", "meandiff", "p_adj", "lower", "upper", "reject"])
+    return frame.astype({"meandiff": float, "p_adj": float, "lower": float, "upper": float, "reject": bool})
+
+
+def _judge_power(verdict: Verdict, reason: str, effect: float, detectable: float, measure: str) -> tuple[Verdict, str]:
+    """DIFFERS becomes UNDERPOWERED when the observed effect is below what our runs can detect."""
+    if verdict is Verdict.DIFFERS and math.isfinite(detectable) and abs(effect) < detectable:
+        words = f"|{measure}| = {abs(effect):.2f} < {detectable:.2f} detectable at {POWER:.0%} power"
+        return Verdict.UNDERPOWERED, f"{reason}, by less than our runs can detect ({words})"
+    return verdict, reason
+
+
 # --------------------------------------------------------------------------- public API
 
 
@@ -205,10 +302,17 @@ def t_test(
     ``paper_means`` (the paper's means of a and b) and ``paper_p`` (its p-value) are optional; with
     them the row says whether our direction (sign of x̄_a − x̄_b) and significance (p < alpha) agree.
 
+    Beside it, to judge a disagreement: ``welch_p`` (Welch's t, ``usevar="unequal"``),
+    ``mann_whitney_u``/``mann_whitney_p`` (:func:`mann_whitney`), ``diff_low``/``diff_high``
+    (:func:`bootstrap_difference`, 95 %), ``effect`` (Cohen's d = (x̄_a − x̄_b)/s_p),
+    ``detectable_effect`` (:func:`detectable_d`) and ``detectable_difference`` (that d times s_p,
+    in the metric's units). A DIFFERS with |d| below the detectable d is UNDERPOWERED.
+
     Returns a dict with keys ``claim, metric, test, groups, n, ours, paper, statistic, df, p_value,
-    paper_p, direction_agrees, significance_agrees, verdict, dropped``. ``statistic``, ``df`` and
-    ``p_value`` are nan when a group has fewer than 2 finite values; ``statistic`` and ``p_value``
-    are nan when neither group varies (the pooled variance is 0 and t is undefined).
+    paper_p``, the columns above, ``tukey`` (empty), ``direction_agrees, significance_agrees,
+    verdict`` (a :class:`Verdict`), ``reason`` (its words) and ``dropped``. ``statistic``, ``df``
+    and ``p_value`` are nan when a group has fewer than 2 finite values; ``statistic`` and
+    ``p_value`` are nan when neither group varies (the pooled variance is 0 and t is undefined).
     """
     alpha = _check_alpha(alpha)
     paper_p = _check_paper_p(paper_p)
@@ -231,6 +335,8 @@ def t_test(
     mean_b = float(fb.mean()) if fb.size else math.nan
 
     statistic = p_value = df = math.nan
+    extra = dict.fromkeys(("welch_p", "mann_whitney_u", "mann_whitney_p", "diff_low", "diff_high"), math.nan)
+    effect = detectable = detectable_difference = math.nan
     reason = ""
     if fa.size < 2 or fb.size < 2:
         reason = "inconclusive (fewer than 2 runs in a group)"
@@ -241,6 +347,13 @@ def t_test(
         else:
             t, p, df_sm = ttest_ind(fa, fb, usevar="pooled")
             statistic, p_value, df = float(t), float(p), float(df_sm)
+            extra["welch_p"] = float(ttest_ind(fa, fb, usevar="unequal")[1])
+            extra["mann_whitney_u"], extra["mann_whitney_p"], _ = mann_whitney(fa, fb)
+            extra["diff_low"], extra["diff_high"] = bootstrap_difference(fa, fb)
+            pooled_sd = math.sqrt(((fa.size - 1) * fa.var(ddof=1) + (fb.size - 1) * fb.var(ddof=1)) / df)
+            effect = (mean_a - mean_b) / pooled_sd
+            detectable = detectable_d(fa.size, fb.size, alpha)
+            detectable_difference = detectable * pooled_sd
 
     direction = None
     if pm is not None:
@@ -251,6 +364,7 @@ def t_test(
     verdict = Verdict.INCONCLUSIVE
     if not reason:
         verdict, reason = _verdict(direction, significance, p_value, alpha, paper_p)
+        verdict, reason = _judge_power(verdict, reason, effect, detectable, "d")
 
     return {
         "claim": claim,
@@ -264,6 +378,11 @@ def t_test(
         "df": df,
         "p_value": p_value,
         "paper_p": math.nan if paper_p is None else paper_p,
+        **extra,
+        "effect": effect,
+        "detectable_effect": detectable,
+        "detectable_difference": detectable_difference,
+        "tukey": "",
         "direction_agrees": direction,
         "significance_agrees": significance,
         "verdict": verdict,
@@ -292,7 +411,11 @@ def one_way_anova(
     Returns the same keys as :func:`t_test`: ``groups`` is "k groups", ``n`` is "N runs", ``ours``
     is the range of group means ("min … max"), ``paper`` is "", ``statistic`` is F, ``df`` is the
     string "df_between, df_within" and ``direction_agrees`` is None (an ANOVA has no direction).
-    ``significance_agrees`` compares p < alpha with paper_p < alpha.
+    ``significance_agrees`` compares p < alpha with paper_p < alpha. ``effect`` is Cohen's
+    f = √(SS_between / SS_within), ``detectable_effect`` the f of :func:`detectable_f` (a
+    DIFFERS below it is UNDERPOWERED), ``tukey`` says how many pairs of groups Tukey's HSD
+    separates (:func:`tukey_hsd`, when every group has 2 runs or more); the two-group columns
+    (Welch, Mann–Whitney, bootstrap) are nan.
     """
     alpha = _check_alpha(alpha)
     paper_p = _check_paper_p(paper_p)
@@ -317,7 +440,8 @@ def one_way_anova(
     means = [float(x[codes == c].mean()) for c in present]
     df_between, df_within = k - 1, n_total - k
 
-    statistic = p_value = math.nan
+    statistic = p_value = effect = detectable = math.nan
+    tukey = ""
     reason = ""
     if k < 2:
         reason = "inconclusive (fewer than 2 groups with data)"
@@ -328,11 +452,20 @@ def one_way_anova(
     else:
         res = anova_oneway(x, codes, use_var="equal")
         statistic, p_value = float(res.statistic), float(res.pvalue)
+        within = sum(float(((x[codes == c] - x[codes == c].mean()) ** 2).sum()) for c in present)
+        between = float(((x - x.mean()) ** 2).sum()) - within
+        effect = math.sqrt(max(between, 0.0) / within) if within > 0 else math.inf
+        sizes = [int((codes == c).sum()) for c in present]
+        detectable = detectable_f(sizes, alpha)
+        if min(sizes) >= 2:
+            pairs = tukey_hsd(x, codes, alpha)
+            tukey = f"{int(pairs['reject'].sum())} of {len(pairs)} pairs differ"
 
     significance = _significance(p_value, paper_p, alpha)
     verdict = Verdict.INCONCLUSIVE
     if not reason:
         verdict, reason = _verdict(None, significance, p_value, alpha)
+        verdict, reason = _judge_power(verdict, reason, effect, detectable, "f")
 
     return {
         "claim": claim,
@@ -346,6 +479,11 @@ def one_way_anova(
         "df": f"{df_between}, {df_within}",
         "p_value": p_value,
         "paper_p": math.nan if paper_p is None else paper_p,
+        **dict.fromkeys(("welch_p", "mann_whitney_u", "mann_whitney_p", "diff_low", "diff_high"), math.nan),
+        "effect": effect,
+        "detectable_effect": detectable,
+        "detectable_difference": math.nan,
+        "tukey": tukey,
         "direction_agrees": None,
         "significance_agrees": significance,
         "verdict": verdict,
@@ -358,7 +496,9 @@ def claims_table(rows: list[dict]) -> pd.DataFrame:
     """Stack rows from :func:`t_test` / :func:`one_way_anova` into one DataFrame.
 
     Columns come in a fixed order (claim, metric, test, groups, n, paper, ours, paper_p, p_value,
-    statistic, df, direction_agrees, significance_agrees, verdict, dropped); any extra keys follow,
+    statistic, df, welch_p, mann_whitney_u, mann_whitney_p, diff_low, diff_high, effect,
+    detectable_effect, detectable_difference, tukey, direction_agrees, significance_agrees,
+    verdict, reason, dropped); any extra keys follow,
     and a column missing from a row is filled with NaN. An empty list gives an empty table with
     those columns.
     """
@@ -396,3 +536,29 @@ def mean_ci(x: Sequence[float], confidence: float = 0.95) -> tuple[float, float,
         return mean, math.nan, math.nan
     low, high = DescrStatsW(arr).tconfint_mean(alpha=1.0 - confidence)
     return mean, float(low), float(high)
+
+
+def judging_words(row: Mapping[str, Any]) -> str:
+    """One line of what stands beside a claim's test (Welch, Mann–Whitney, bootstrap, power, Tukey); "" if none."""
+
+    def finite(key: str) -> bool:
+        value = row.get(key)
+        return isinstance(value, (int, float)) and math.isfinite(value)
+
+    parts = []
+    if finite("welch_p"):
+        parts.append(f"Welch p = {_fmt_p(row['welch_p'])}")
+    if finite("mann_whitney_p"):
+        parts.append(f"Mann–Whitney p = {_fmt_p(row['mann_whitney_p'])}")
+    if finite("diff_low") and finite("diff_high"):
+        parts.append(f"bootstrap 95 % CI of the difference {_fmt(row['diff_low'])} … {_fmt(row['diff_high'])}")
+    if finite("effect") and finite("detectable_effect"):
+        measure = "f" if row.get("test") == "one-way ANOVA" else "d"
+        detectable = row["detectable_effect"]
+        words = f"|{measure}| = {abs(row['effect']):.2f}, detectable at {POWER:.0%} power: {detectable:.2f}"
+        if finite("detectable_difference"):
+            words += f" (a difference of {_fmt(row['detectable_difference'])})"
+        parts.append(words)
+    if row.get("tukey"):
+        parts.append(f"Tukey HSD: {row['tukey']}")
+    return "; ".join(parts)

@@ -3,13 +3,26 @@
 from __future__ import annotations
 
 import math
+from itertools import combinations
 
 import numpy as np
 import pandas as pd
 import pytest
 from scipy import stats as sps
 
-from hrl_teach.stats import claims_table, mean_ci, one_way_anova, t_test
+from hrl_teach.stats import (
+    POWER,
+    bootstrap_difference,
+    claims_table,
+    detectable_d,
+    detectable_f,
+    judging_words,
+    mann_whitney,
+    mean_ci,
+    one_way_anova,
+    t_test,
+    tukey_hsd,
+)
 from hrl_teach.verdict import Verdict
 
 KEYS = {
@@ -24,6 +37,15 @@ KEYS = {
     "df",
     "p_value",
     "paper_p",
+    "welch_p",
+    "mann_whitney_u",
+    "mann_whitney_p",
+    "diff_low",
+    "diff_high",
+    "effect",
+    "detectable_effect",
+    "detectable_difference",
+    "tukey",
     "direction_agrees",
     "significance_agrees",
     "verdict",
@@ -271,6 +293,127 @@ def test_anova_drops_nonfinite_and_inconclusive_cases():
     assert math.isnan(constant["p_value"])
 
 
+# --------------------------------------------------------------------------- judging a disagreement
+
+
+def test_welch_column_is_scipys_unequal_variance_t():
+    a = [10.0, 10.5, 9.5, 10.2, 9.8, 10.1, 9.9]
+    b = [12.0, 20.0, 5.0]
+    row = tt(a, b)
+    assert row["welch_p"] == pytest.approx(sps.ttest_ind(a, b, equal_var=False).pvalue, rel=1e-10)
+    assert row["welch_p"] != pytest.approx(row["p_value"], rel=1e-2)  # the paper's pooled test is still p_value
+
+
+def test_mann_whitney_is_exact_by_hand_and_with_ties():
+    # a entirely below b: U_a = 0; of the C(4, 2) = 6 equally likely splits one gives U = 0 and one U = 4.
+    u, p, how = mann_whitney([1, 2], [3, 4])
+    assert (u, how) == (0.0, "exact") and p == pytest.approx(2 / 6, abs=1e-12)
+    assert tt([1, 2], [3, 4])["mann_whitney_p"] == pytest.approx(1 / 3, abs=1e-12)
+    # with ties: every split of the pooled values, counted directly
+    a, b = [1.0, 2.0, 2.0], [2.0, 3.0]
+    pooled = np.array(a + b)
+    u_obs, p, how = mann_whitney(a, b)
+    centre = len(a) * len(b) / 2
+    splits = [
+        sps.mannwhitneyu(pooled[list(i)], np.delete(pooled, list(i))).statistic for i in combinations(range(5), 3)
+    ]
+    expected = np.mean([abs(u - centre) >= abs(u_obs - centre) - 1e-12 for u in splits])
+    assert how.startswith("exact (permutations") and p == pytest.approx(expected, abs=1e-12)
+    assert u_obs == sps.mannwhitneyu(a, b).statistic == 1.0  # the two ties count ½ each, 1 < 2 and 2 < 3 count 0
+
+
+def test_bootstrap_interval_of_the_difference():
+    low, high = bootstrap_difference(PPO, OC)
+    assert low < np.mean(PPO) - np.mean(OC) < high and low > 0  # clearly apart: 0 is outside
+    assert (low, high) == bootstrap_difference(PPO, OC)  # the same data, the same interval
+    ref = sps.bootstrap(
+        (np.array(PPO), np.array(OC)), lambda x, y, axis: x.mean(axis) - y.mean(axis), vectorized=True,
+        method="percentile", rng=np.random.default_rng(0),
+    ).confidence_interval  # fmt: skip
+    assert (low, high) == pytest.approx((ref.low, ref.high), rel=1e-12)
+    row = tt(PPO, OC)
+    assert (row["diff_low"], row["diff_high"]) == (low, high)
+    overlap = bootstrap_difference([1, 2, 3, 4], [1.5, 2.5, 3.5, 4.5])
+    assert overlap[0] < 0 < overlap[1]
+
+
+def test_tukey_hsd_matches_scipy():
+    data = {"0.00": [1.0, 1.1, 0.9, 1.05], "0.05": [1.2, 1.0, 1.3, 1.1], "0.10": [3.0, 3.4, 2.9, 3.2]}
+    values = [v for vs in data.values() for v in vs]
+    groups = [g for g, vs in data.items() for _ in vs]
+    table = tukey_hsd(values, groups)
+    ref = sps.tukey_hsd(*data.values())
+    names = list(data)
+    for row in table.itertuples():
+        i, j = names.index(row.group1), names.index(row.group2)
+        assert row.p_adj == pytest.approx(ref.pvalue[i, j], abs=1e-3)  # statsmodels rounds p_adj to 4 digits
+        assert row.meandiff == pytest.approx(np.mean(data[row.group2]) - np.mean(data[row.group1]), abs=1e-4)
+    assert table["reject"].tolist() == [False, True, True]
+    assert anova(values, groups)["tukey"] == "2 of 3 pairs differ"
+    assert tt(PPO, OC)["tukey"] == ""
+
+
+def test_detectable_d_is_where_the_t_tests_power_reaches_80_percent():
+    d = detectable_d(5, 5)
+    assert d == pytest.approx(2.024, abs=1e-3)
+    # the power of the two-sided pooled t-test at that d, from scipy's noncentral t
+    df, crit = 8, sps.t.ppf(0.975, 8)
+    delta = d * math.sqrt(5 * 5 / 10)
+    assert sps.nct.sf(crit, df, delta) + sps.nct.cdf(-crit, df, delta) == pytest.approx(POWER, abs=1e-6)
+    assert detectable_d(20, 20) < detectable_d(5, 5) < detectable_d(3, 3)  # more seeds, smaller effects
+    assert math.isnan(detectable_d(1, 5))
+    row = tt(PPO, OC)
+    assert row["detectable_effect"] == pytest.approx(d)
+    pooled_sd = math.sqrt((np.var(PPO, ddof=1) + np.var(OC, ddof=1)) / 2)
+    assert row["effect"] == pytest.approx((np.mean(PPO) - np.mean(OC)) / pooled_sd)
+    assert row["detectable_difference"] == pytest.approx(d * pooled_sd)
+
+
+@pytest.mark.parametrize(("sizes", "k"), [((5,) * 11, 11), ((3, 3, 3), 3)])
+def test_detectable_f_is_where_the_anovas_power_reaches_80_percent(sizes, k):
+    f = detectable_f(sizes)
+    n = sum(sizes)
+    crit = sps.f.ppf(0.95, k - 1, n - k)
+    assert sps.ncf.sf(crit, k - 1, n - k, f**2 * n) == pytest.approx(POWER, abs=1e-6)
+    if k == 3:
+        assert f > 1  # beyond statsmodels' own solver, which searches f < 1
+
+
+def test_power_rule_turns_a_small_contrary_difference_into_underpowered():
+    # The paper: a clearly below b (p = 0.01). Ours: a a little above b, d ≈ 0.32, far below the 2.02 detectable.
+    small = tt([1.5, 2.5, 3.5, 4.5, 5.5], [1, 2, 3, 4, 5], paper_means=(1, 2), paper_p=0.01)
+    assert small["direction_agrees"] is False
+    assert abs(small["effect"]) < small["detectable_effect"]
+    assert small["verdict"] is Verdict.UNDERPOWERED
+    assert small["reason"].startswith("direction differs, by less than our runs can detect (|d| = 0.32 < 2.02")
+
+
+def test_power_rule_keeps_a_large_contrary_difference_as_differs():
+    big = tt(PPO, OC, paper_means=(40_000, 45_000), paper_p=0.001)  # ours: d ≈ 3.6, detectable 2.02
+    assert abs(big["effect"]) > big["detectable_effect"]
+    assert big["verdict"] is Verdict.DIFFERS and big["reason"] == "direction differs"
+
+
+def test_judging_words_name_every_statistic_beside_the_test():
+    words = judging_words(tt(PPO, OC))
+    assert words.startswith("Welch p = ") and "Mann–Whitney p = 0.008" in words  # 5 vs 5 fully apart: 2/252
+    assert "bootstrap 95 % CI of the difference" in words and "|d| = 3." in words
+    assert "detectable at 80% power: 2.02 (a difference of " in words
+    assert judging_words(anova(*_xi_sweep())).endswith("pairs differ") and "|f| = " in judging_words(
+        anova(*_xi_sweep())
+    )
+    assert judging_words(tt([5.0], [1, 2, 3])) == ""  # nothing tested, nothing to say
+
+
+def test_power_rule_on_an_anova_that_finds_nothing():
+    flat = anova([1, 2, 3, 1.1, 2.1, 2.9, 1.2, 1.9, 3.1], [0, 0, 0, 1, 1, 1, 2, 2, 2], paper_p=0.001)
+    assert flat["significance_agrees"] is False and flat["effect"] < flat["detectable_effect"]
+    assert flat["verdict"] is Verdict.UNDERPOWERED and flat["reason"].startswith("significance differs, by less")
+    values, groups = _xi_sweep()
+    strong = anova(values, groups, paper_p=0.3)  # ours clearly significant where the paper found nothing
+    assert strong["effect"] > strong["detectable_effect"] and strong["verdict"] is Verdict.DIFFERS
+
+
 # --------------------------------------------------------------------------- table and CI
 
 
@@ -291,6 +434,15 @@ def test_claims_table_column_order():
         "p_value",
         "statistic",
         "df",
+        "welch_p",
+        "mann_whitney_u",
+        "mann_whitney_p",
+        "diff_low",
+        "diff_high",
+        "effect",
+        "detectable_effect",
+        "detectable_difference",
+        "tukey",
         "direction_agrees",
         "significance_agrees",
         "verdict",

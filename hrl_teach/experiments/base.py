@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +33,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from hrl_teach.budget import fast_mode
+from hrl_teach.errors import UserError
 from hrl_teach.experiments.result import Reproduction
 from hrl_teach.experiments.runner import train_resumable
 from hrl_teach.figures import save_figure
@@ -56,7 +57,7 @@ class Scale:
     """How big an experiment is run: seeds per condition, each agent's step cap, and extras."""
 
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
-    """One agent per seed in every condition (the paper: 5)."""
+    """One agent per seed in every condition (the paper: 5; experiment 2 averaged 20, see :meth:`with_runs`)."""
     step_cap: int = 500_000
     """Each agent stops here if the authors' rule has not stopped it before (the paper: 500,000)."""
     mazes: tuple[str, ...] = ("one_room_small_obstacles", "one_room_large_obstacle", "four_rooms")
@@ -80,6 +81,16 @@ class Scale:
         object.__setattr__(self, "seeds", seeds)
         object.__setattr__(self, "mazes", tuple(self.mazes))
         object.__setattr__(self, "xis", tuple(float(x) for x in self.xis))
+
+    def with_runs(self, runs: int) -> Scale:
+        """This scale with seeds 0 … ``runs`` − 1 in every condition, named ``<name>-<runs>runs``.
+
+        The paper ran 5 seeds per condition, except experiment 2, which averaged 20 runs
+        (docs/paper_setup.md §10): ``Scale.paper().with_runs(20)``, or ``hrl-teach experiment 2 --runs 20``.
+        """
+        if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
+            raise UserError(f"runs must be a positive whole number of seeds per condition, got {runs!r}")
+        return replace(self, seeds=tuple(range(runs)), name=f"{self.name}-{runs}runs")
 
     @classmethod
     def paper(cls) -> Scale:

@@ -6,7 +6,11 @@ the critic alone picks a sub-goal each step (118,490 vs 172,864 steps, t-test p 
 with paths of the same length (31.5 vs 31.8, p = 0.55).
 
 The variants are :class:`~hrl_teach.deep.OptionCriticConfig` ``termination="learned"`` and
-``termination="every_step"`` (β ≡ 1, no termination loss; spec §6).
+``termination="every_step"`` (β ≡ 1, no termination loss; docs/paper_setup.md §6).
+
+The paper's means are over 20 runs per variant, not 5 (docs/paper_setup.md §10):
+``run(Scale.paper().with_runs(PAPER_RUNS))`` or ``hrl-teach experiment 2 --runs 20`` trains
+those (into ``exp2_critic_subgoals-paper-20runs/``, beside the 5-seed ``-paper/``).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from hrl_teach.experiments.base import (
 )
 from hrl_teach.experiments.plots import plot_variants, title_experiment
 
-__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "figure", "paper_table", "run"]
+__all__ = ["PAPER", "PAPER_P", "PAPER_RUNS", "claims", "conditions", "figure", "paper_table", "run"]
 
 NUMBER = 2
 NAME = "exp2_critic_subgoals"
@@ -40,6 +44,8 @@ PAPER = pd.DataFrame(
     {"convergence": [118489.85, 172863.95], "path": [31.5, 31.8]}, index=pd.Index(list(VARIANTS), name="variant")
 )
 PAPER_P = {"convergence": 3.35e-07, "path": 0.55}
+#: Runs per variant behind the paper's means (docs/paper_setup.md §10).
+PAPER_RUNS = 20
 
 
 def conditions(scale: Scale) -> list[Condition]:
