@@ -106,7 +106,8 @@ def _cmd_check_maze(args: argparse.Namespace) -> int:
     from hrl_teach.envs.mazes import load_maze
 
     maze = load_maze(args.path)  # a MazeError names the problem; main prints it
-    print(f"{args.path}: maze {maze.name!r} is valid ({len(maze.walls)} walls; the goal is reachable)")
+    walls = f"{len(maze.walls)} wall{'' if len(maze.walls) == 1 else 's'}"
+    print(f"{args.path}: maze {maze.name!r} is valid ({walls}; the goal is reachable)")
     return 0
 
 
@@ -177,7 +178,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     from hrl_teach.envs.render import draw_maze_figures, plot_maze, plot_path
     from hrl_teach.figures import default_figures_dir
 
-    outdir = _output_folder(Path(args.figures) if args.figures else default_figures_dir(), "--figures")
+    outdir = _output_folder(Path(args.figures or default_figures_dir()), "--figures" if args.figures else "figures/")
     print(f"hrl_teach demo: the simulator (figures in {outdir})\n")
     for path in draw_maze_figures(outdir):
         print(f"  drew {path.name}")
@@ -348,6 +349,11 @@ def _train_configs(args: argparse.Namespace) -> list:
         raise UserError("--size picks a PPO network (V1–V4); Option-Critic uses the paper's network: drop --size")
     if args.termination is not None:
         common["termination"] = args.termination
+        if args.termination == "handset" and args.maze != "four_rooms":
+            raise UserError(
+                "--termination handset knows its sub-goals in four_rooms only; use --maze four_rooms (other mazes "
+                "need OptionCriticConfig(handset_subgoals=...) from Python)"
+            )
     xis = [None] if args.xi is None else _distinct(args.xi, "--xi", "ξ")
     field = _xi_field()
     return [preset("paper", seed=s, **common, **({} if xi is None else {field: xi})) for xi in xis for s in args.seeds]
@@ -410,7 +416,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
 
     torch.set_num_threads(args.threads)  # the networks are small: more threads only add overhead
     label = _maze_spec(args.maze)[1]
-    out = _output_folder(Path(args.out) if args.out else results_root() / f"{args.agent}-{label}", "--out")
+    if args.out:
+        out = _output_folder(Path(args.out), "--out")
+    else:  # the results root: $HRL_TEACH_RESULTS, else the checkout's results/
+        where = "the run folder (under $HRL_TEACH_RESULTS)" if os.environ.get("HRL_TEACH_RESULTS") else "the run folder"
+        out = _output_folder(results_root() / f"{args.agent}-{label}", where)
     if args.fresh:
         for name in _RUN_FILES:
             (out / name).unlink(missing_ok=True)
@@ -626,6 +636,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except UserError as exc:
         return _fail(str(exc))
+    except KeyboardInterrupt:
+        print("\nhrl-teach: interrupted", file=sys.stderr)
+        return 130
     except OSError as exc:
         if exc.filename is None:  # not about a path: a bug, keep its traceback
             raise

@@ -101,6 +101,10 @@ def test_train_runs_resumes_and_refuses_bad_settings(tmp_path, capsys):
         (["option-critic", "--xi", "0.1", "0", "0.1"], "--xi lists 0.1 more than once; each ξ trains its own agents"),
         (["ppo", "--xi", "0.1"], "--xi and --termination are Option-Critic settings; drop them for ppo"),
         (["option-critic", "--size", "V1"], "--size picks a PPO network (V1–V4)"),
+        (
+            ["option-critic", "--termination", "handset", "--maze", "one_room_small_obstacles"],
+            "--termination handset knows its sub-goals in four_rooms only; use --maze four_rooms",
+        ),
     ],
 )
 def test_train_bad_settings_are_one_line_errors_and_write_nothing(tmp_path, capsys, args, says):
@@ -330,3 +334,23 @@ def test_train_takes_a_json_maze_and_names_the_folder_after_it(tmp_path, monkeyp
     run = tmp_path / "results" / "ppo-my_maze"
     assert "run folder " + str(run) in capsys.readouterr().out
     assert json.loads((run / "job.json").read_text())["configs"][0]["maze"] == str(path)
+
+
+def test_a_results_root_that_is_a_file_is_named(tmp_path, monkeypatch, capsys):
+    (tmp_path / "results").write_text("")
+    monkeypatch.setenv("HRL_TEACH_RESULTS", str(tmp_path / "results"))
+    assert main(["train", "ppo"]) == 2
+    err = one_line_error(capsys)
+    assert "the run folder (under $HRL_TEACH_RESULTS) '" + str(tmp_path / "results" / "ppo-four_rooms") in err
+    assert "is a file; give a folder" in err
+
+
+def test_an_interrupted_command_says_so_without_a_traceback(monkeypatch, capsys):
+    import hrl_teach.cli as cli
+
+    def interrupted(args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "_cmd_mazes", interrupted)
+    assert main(["mazes"]) == 130
+    assert capsys.readouterr().err == "\nhrl-teach: interrupted\n"
