@@ -126,6 +126,72 @@ def test_backup_without_gamma_written_with_loops():
     assert result.message.startswith("Forgot the discount.")
 
 
+# =========================================================================== wrong code the harder cases reject
+def _sweeps(backup, n_states, theta, stop="abs", max_sweeps=100_000):
+    v = np.zeros(n_states)
+    for _ in range(max_sweeps):
+        v_new = backup(v)
+        change = np.abs(v_new - v) if stop == "abs" else v_new - v
+        if np.max(change) < theta:
+            return v_new
+        v = v_new
+    return v
+
+
+def test_a_max_that_starts_from_zero_is_rejected_on_costs():
+    """`best = 0` before the loop over actions: right while some action is worth more than 0, wrong on costs."""
+
+    def bellman_backup(P, R, v, gamma):
+        out = np.zeros(len(v))
+        for s in range(len(v)):
+            best = 0.0
+            for a in range(R.shape[1]):
+                best = max(best, R[s, a] + gamma * P[s, a] @ v)
+            out[s] = best
+        return out
+
+    result = hw.check(bellman_backup)
+    assert result.diagnostic == "max_from_zero" and result.message.startswith("Started the maximum at 0.")
+
+
+def test_a_signed_stopping_test_is_named():
+    def value_iteration(P, R, gamma, theta):
+        return _sweeps(lambda v: (R + gamma * P @ v).max(axis=1), P.shape[0], theta, stop="signed")
+
+    def policy_evaluation(P, R, pi, gamma, theta):
+        return _sweeps(lambda v: (pi * (R + gamma * P @ v)).sum(axis=1), P.shape[0], theta, stop="signed")
+
+    for fn in (value_iteration, policy_evaluation):
+        result = hw.check(fn)
+        assert result.diagnostic == "signed_stopping_test", result.message
+        assert result.message.startswith("Stopped on the largest increase, not the largest change.")
+
+
+def test_a_fixed_number_of_sweeps_fails_on_the_long_horizon():
+    def value_iteration(P, R, gamma, theta):
+        v = np.zeros(P.shape[0])
+        for _ in range(100):
+            v = (R + gamma * P @ v).max(axis=1)
+        return v
+
+    result = hw.check(value_iteration)
+    assert not result.passed
+    assert result.message.startswith("Close, but not converged.") and "not a fixed number of sweeps" in result.message
+
+
+def test_assuming_the_last_state_is_the_terminal_one_fails():
+    def value_iteration(P, R, gamma, theta):
+        def backup(v):
+            v_new = (R + gamma * P @ v).max(axis=1)
+            v_new[-1] = 0.0  # "the goal is the last state"
+            return v_new
+
+        return _sweeps(backup, P.shape[0], theta)
+
+    result = hw.check(value_iteration)
+    assert not result.passed and "terminal not last" in result.message
+
+
 def test_backup_that_overwrites_v():
     def bellman_backup(P, R, v, gamma):
         v[:] = (R + gamma * P @ v).max(axis=1)
@@ -169,7 +235,7 @@ def test_failure_confined_to_one_kind_of_case_is_explained():
         return out + 1 if gamma == 1 else out
 
     result = hw.check(bellman_backup)
-    assert result.message.startswith("Wrong values on 1 of 7 cases.")
+    assert result.message.startswith("Wrong values on 1 of 8 cases.")
     assert "exactly the terminal cases" in result.message and "value must stay 0" in result.message
     assert result.details["case"].startswith("state 3 terminal")
 
@@ -404,7 +470,7 @@ def test_epsilon_greedy_probs_are_exact():
 # =========================================================================== the result object
 def test_check_result_for_notebooks_and_pytest():
     good = hw.check(bellman_backup_loops, "bellman_backup")
-    assert good and repr(good) == "✓ bellman_backup: passed all 7 cases."
+    assert good and repr(good) == "✓ bellman_backup: passed all 8 cases."
     assert "#1a7f37" in good._repr_html_() and good.raise_if_failed() is good
     assert good.yours_or_reference() is bellman_backup_loops
     assert hw.assert_passes(bellman_backup_loops, "bellman_backup").passed

@@ -1,4 +1,4 @@
-"""The exercises of notebook 06 (deep Option-Critic): each check accepts the reference and correct solutions written
+"""The exercises of notebook 07 (deep Option-Critic): each check accepts the reference and correct solutions written
 differently, names each known mistake with its own message (gradient mistakes included, which the values alone
 cannot show), and the references are the library's losses."""
 
@@ -24,7 +24,7 @@ def _variants():
 def test_registered_with_checkers_and_the_notebook():
     for name in NAMES:
         exercise = hw.get_exercise(name)
-        assert exercise.notebook == "notebooks/06_deep_option_critic.ipynb"
+        assert exercise.notebook == "notebooks/07_deep_option_critic.ipynb"
         assert len(exercise.diagnostics) >= 3, name
         assert getattr(hw, f"check_{name}")(hw.reference(name)).passed
         assert getattr(ex, f"check_{name}")(hw.reference(name)).passed

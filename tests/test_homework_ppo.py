@@ -1,4 +1,4 @@
-"""The exercises of notebook 07 (PPO): each check accepts the reference and correct solutions written differently,
+"""The exercises of notebook 08 (PPO): each check accepts the reference and correct solutions written differently,
 names each known mistake with its own message, insists on a differentiable loss, and the checked functions train the
 library's PPOTrainer as its own do."""
 
@@ -40,7 +40,7 @@ def _flags(*values):
 def test_registered_with_checkers_and_the_notebook():
     for name in NAMES:
         exercise = hw.get_exercise(name)
-        assert exercise.notebook == "notebooks/07_ppo.ipynb"
+        assert exercise.notebook == "notebooks/08_ppo.ipynb"
         assert len(exercise.diagnostics) >= 3, name
         assert getattr(ex, f"check_{name}")(hw.reference(name)).passed
 

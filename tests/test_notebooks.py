@@ -4,10 +4,14 @@ Every chapter under chapters/ (the paper's four experiments; no exercises) runs 
 mode too, training its experiment at the fast scale into a fresh ``HRL_TEACH_RESULTS`` folder (minutes);
 select these tests with ``-k chapter``.
 
-* **As shipped** the exercise cells still ``raise NotImplementedError``; the check cells must show
-  "not implemented" and the notebook must go on with the reference solutions.
-* **Solved**, each exercise cell (a code cell tagged ``exercise``) is replaced by the reference
-  (``name = hw.reference("name")``), so the ✓ path runs too and every check must pass.
+* **Student edition** (``student``): as shipped, without the cells tagged ``solution`` (those that show a
+  solution or a library reference implementation). The exercise cells still ``raise NotImplementedError``;
+  the check cells must show "not implemented" and the notebook must go on with the reference solutions.
+* **Solved**, every cell, each exercise cell (a code cell tagged ``exercise``) replaced by the reference
+  (``name = hw.reference("name")``), so the ✓ path and the ``solution`` cells run too and every check must pass.
+
+Static checks: cells are tagged (``exercise`` stubs, ``check`` cells after them, ``solution`` wherever library
+source is shown), the student edition shows no library source, and each notebook's "Next" names the next one.
 
 The kernel is a private kernel spec written for this test session that runs *this*
 interpreter (the virtualenv's) with ``HRL_TEACH_FAST=1``, so no kernel spec installed elsewhere
@@ -20,6 +24,7 @@ from __future__ import annotations
 import ast
 import json
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -31,6 +36,8 @@ from nbclient import NotebookClient
 from nbclient.exceptions import CellExecutionError
 
 from hrl_teach import homework as hw
+from hrl_teach.course.editions import edition
+from hrl_teach.errors import UserError
 
 NOTEBOOK_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(p for p in NOTEBOOK_DIR.glob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
@@ -56,6 +63,23 @@ def exercise_cells(nb: nbformat.NotebookNode) -> list[tuple[int, str]]:
             assert len(defs) == 1, f"exercise cell {i} must define exactly one function, defines {defs}"
             found.append((i, defs[0]))
     return found
+
+
+def tagged(cell: nbformat.NotebookNode, tag: str) -> bool:
+    return tag in cell.metadata.get("tags", [])
+
+
+def student_edition(nb: nbformat.NotebookNode, name: str = "notebook") -> nbformat.NotebookNode:
+    """What a student gets: ``hrl-teach course release``'s student edition (no ``solution`` cells; refuses leaks)."""
+    try:
+        return edition(nb, "student", name)
+    except UserError as exc:
+        pytest.fail(f"{name}: {exc}", pytrace=False)
+
+
+def shows_library_source(source: str) -> bool:
+    """Does a code cell display library source (``show(...)`` of hrl_teach.notebook, ``inspect.getsource``)?"""
+    return bool(re.search(r"^\s*show\(|getsource\(", source, re.MULTILINE))
 
 
 def solved(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
@@ -167,8 +191,55 @@ def test_exercise_cells_are_stubs_of_registered_exercises(path: Path):
         assert f"hw.check({name})" in later, f"{path.name}: no `hw.check({name})` after the exercise cell {i}"
 
 
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_cells_are_tagged_exercise_check_and_solution(path: Path):
+    """``check`` on every homework check, ``solution`` wherever library source is shown, never both on one cell."""
+    nb = nbformat.read(path, as_version=4)
+    for i, cell in enumerate(nb.cells):
+        tags = set(cell.metadata.get("tags", []))
+        assert tags <= {"exercise", "check", "solution"}, f"{path.name} cell {i}: unknown tags {tags}"
+        assert len(tags) <= 1, f"{path.name} cell {i} has tags {tags}: one role per cell"
+        if cell.cell_type != "code":
+            continue
+        if "hw.check(" in cell.source:
+            assert "check" in tags, f"{path.name} cell {i} runs hw.check but is not tagged `check`"
+        if shows_library_source(cell.source):
+            assert "solution" in tags, f"{path.name} cell {i} shows library source but is not tagged `solution`"
+    for i, name in exercise_cells(nb):
+        nxt = next(c for c in nb.cells[i + 1 :] if c.cell_type == "code")
+        assert tagged(nxt, "check") and f"hw.check({name})" in nxt.source, (
+            f"{path.name}: the code cell after exercise {name!r} must be its `check` cell"
+        )
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_student_edition_shows_no_solution(path: Path):
+    nb = student_edition(nbformat.read(path, as_version=4), path.name)
+    leaks = [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and shows_library_source(c.source)]
+    assert not leaks, f"{path.name}: the student edition still shows library source in cells {leaks}"
+    for i, name in exercise_cells(nb):
+        assert "raise NotImplementedError" in nb.cells[i].source, f"{path.name}: {name} ships solved"
+
+
+def test_notebooks_are_numbered_in_course_order():
+    numbers = [int(p.name[:2]) for p in NOTEBOOKS]
+    assert numbers == list(range(1, len(NOTEBOOKS) + 1)), [p.name for p in NOTEBOOKS]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS[:-1], ids=lambda p: p.stem)
+def test_next_points_to_the_next_notebook(path: Path):
+    """The last "**Next" paragraph of a notebook names the file of the one after it, and no other notebook."""
+    nb = nbformat.read(path, as_version=4)
+    following = NOTEBOOKS[NOTEBOOKS.index(path) + 1].name
+    markdown = [c.source for c in nb.cells if c.cell_type == "markdown"]
+    nexts = [text[text.rindex("**Next") :] for text in markdown if "**Next" in text]
+    assert nexts, f"{path.name} has no **Next:** pointer"
+    named = set(re.findall(r"(?<![/\w])\d\d_\w+\.ipynb", nexts[-1]))  # chapters/… are not notebooks here
+    assert named == {following}, f"{path.name}: Next names {sorted(named)}, expected {following}"
+
+
 # --------------------------------------------------------------------------- execution
-@pytest.mark.parametrize("mode", ["shipped", "solved"])
+@pytest.mark.parametrize("mode", ["student", "solved"])
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_runs_top_to_bottom(path: Path, mode: str, kernel_specs: KernelSpecManager):
     nb = nbformat.read(path, as_version=4)
@@ -177,13 +248,15 @@ def test_notebook_runs_top_to_bottom(path: Path, mode: str, kernel_specs: Kernel
         if not names:
             pytest.skip("no exercises")
         nb = solved(nb)
+    else:
+        nb = student_edition(nb, path.name)
     done = execute(nb, kernel_specs, f"{path.name} ({mode})")
     if mode == "shipped":
         save_executed(done, path)
     results = check_results(done)
     assert len(results) == len(names), f"expected one displayed check per exercise {names}, found {results}"
     for name, text in zip(names, results, strict=True):
-        if mode == "shipped":
+        if mode == "student":
             assert text.startswith(f"✗ {name}: Not implemented yet"), text
         else:
             assert text.startswith(f"✓ {name}: passed"), text

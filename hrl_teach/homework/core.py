@@ -805,12 +805,14 @@ def check(
                 "not_implemented",
             )
         if isinstance(error, CheckTimeout):
+            hints = " ".join(ex.tag_hints[t] for t in sorted(case.tags) if t in ex.tag_hints)
             return _result(
                 ex,
                 fn,
                 False,
                 f"Too slow: {error} on {_case_text(case, i, n)}. Is there a loop that never ends "
-                "(a convergence test that can never become true, or a `while` whose variable never changes)?",
+                "(a convergence test that can never become true, or a `while` whose variable never changes)?"
+                + (f" {hints}" if hints else ""),
                 "timeout",
                 case=case.label,
                 args=case.args(),

@@ -1,4 +1,4 @@
-r"""Exercises of notebook 06 (deep Option-Critic): the losses of the authors' agent, on minibatches of tensors.
+r"""Exercises of notebook 07 (deep Option-Critic): the losses of the authors' agent, on minibatches of tensors.
 
 ===========================  ==========================================================================
 ``oc_critic_target``         ``g = r + γ(1 − terminated)[(1 − β(s′,ω)) Q′(s′,ω) + β(s′,ω) max_ω′ Q′(s′,ω′)]``
@@ -58,7 +58,7 @@ __all__ = [
     "oc_termination_loss",
 ]
 
-_NOTEBOOK = "notebooks/06_deep_option_critic.ipynb"
+_NOTEBOOK = "notebooks/07_deep_option_critic.ipynb"
 _RTOL, _ATOL = 1e-5, 1e-6  # float32 arithmetic by the student still passes
 _N_ACTIONS = 8
 

@@ -1,4 +1,4 @@
-r"""Exercises of notebook 07 (PPO): generalised advantage estimation and the clipped surrogate, in PyTorch.
+r"""Exercises of notebook 08 (PPO): generalised advantage estimation and the clipped surrogate, in PyTorch.
 
 ==========================  =======================================================================
 ``gae_advantages``          ``δ_t = r_t + γ(1 − terminated_t) V(s_{t+1}) − V(s_t)``,
@@ -54,7 +54,7 @@ __all__ = [
     "check_normalize_advantages",
 ]
 
-_NOTEBOOK = "notebooks/07_ppo.ipynb"
+_NOTEBOOK = "notebooks/08_ppo.ipynb"
 _F64 = torch.float64
 
 

@@ -176,6 +176,10 @@ def _bellman_cases(rng: np.random.Generator) -> list[Case]:
     add(P, R, np.round(rng.normal(size=4), 2), 0.0, "γ = 0: the values are the best immediate rewards", "γ = 0")
     P, R = _random_mdp(rng, 3, 1)
     add(P, R, np.round(rng.normal(size=3), 2), 0.9, "a single action", "single action")
+    P, R = _random_mdp(rng, 5, 3)
+    R = -np.abs(R) - 0.5
+    v = -np.round(rng.uniform(1, 20, size=5), 2)
+    add(P, R, v, 0.99, "no terminal state, every reward a cost, γ = 0.99", "all costs")
     return cases
 
 
@@ -207,7 +211,49 @@ def _planning_cases(rng: np.random.Generator, with_policy: bool) -> list[Case]:
     if not with_policy:
         P, R = _with_tied_actions(*_random_mdp(rng, 5, 3, p_end=0.25), 0, 1)
         cases.append(Case({"P": P, "R": R, "gamma": 0.9, "theta": 1e-10}, "actions 0 and 1 identical", frozenset()))
+    for P, R, gamma, label, tags in _hard_mdps(rng):
+        kwargs = {"P": P, "R": R}
+        if with_policy:
+            kwargs["pi"] = _random_policy(rng, *R.shape)
+        kwargs.update(gamma=gamma, theta=1e-10)
+        cases.append(Case(kwargs, label, frozenset(tags)))
     return cases
+
+
+def _hard_mdps(rng: np.random.Generator) -> list[tuple[np.ndarray, np.ndarray, float, str, tuple[str, ...]]]:
+    """MDPs where shortcuts go wrong: only costs over a long horizon, a terminal state that is not the last.
+
+    (No case without a terminal state at γ near 1: there, code that forgot γ never stops, and the
+    check would say "too slow" instead of naming the mistake; :func:`_bellman_cases` has them.)
+    """
+    P, R = _random_mdp(rng, 6, 3, p_end=0.02)
+    R[:-1] = -np.round(rng.uniform(0.5, 2.0, size=R[:-1].shape), 2)  # a cost on every step, as in a maze
+    costs = (P, R, 0.99, "every reward a cost, γ = 0.99", ("all costs",))
+    n = 5  # moves among the other states, and a 1 % chance per step of ending: ~100 steps per episode
+    P = np.zeros((n, 2, n))
+    nxt = rng.integers(n - 1, size=(n - 1, 2))
+    P[np.arange(n - 1)[:, None], np.arange(2)[None, :], nxt] = 0.99
+    P[:-1, :, -1] = 0.01
+    P[-1, :, -1] = 1.0
+    R = np.round(rng.normal(size=(n, 2)), 2)
+    R[-1] = 0.0
+    long = (P, R, 0.99, "episodes of about 100 steps, γ = 0.99", ("long horizon",))
+    P, R = _random_mdp(rng, 5, 3, p_end=0.3)
+    order = np.array([2, 0, 4, 1, 3])  # the terminal state (last in _random_mdp) becomes state 1
+    P, R = P[order][:, :, order], R[order]
+    first = (P, R, 0.9, "the terminal state is state 1, not the last", ("terminal not last",))
+    return [costs, long, first]
+
+
+_PLANNING_HINTS = {
+    "γ = 0": "With γ = 0, v(s) is the best (or the policy's expected) immediate reward.",
+    "long horizon": "Here the values need thousands of sweeps to settle: loop until max_s |Δv| < θ, not a fixed "
+    "number of sweeps.",
+    "all costs": "When every reward is a cost the values only decrease: test the size of the change, "
+    "max_s |v_new(s) − v(s)|, not max_s (v_new(s) − v(s)).",
+    "terminal not last": "A terminal state can be any state: nothing needs special-casing, its row of P keeps it "
+    "where it is with reward 0.",
+}
 
 
 # =========================================================================== planning: known mistakes
@@ -215,11 +261,12 @@ def _q_of(P: np.ndarray, R: np.ndarray, v: np.ndarray, gamma: float) -> np.ndarr
     return _planning.q_from_v(P, R, gamma, v)
 
 
-def _iterate(step: Any, n_states: int, theta: float, max_sweeps: int = 20_000) -> np.ndarray:
+def _iterate(step: Any, n_states: int, theta: float, max_sweeps: int = 20_000, *, signed: bool = False) -> np.ndarray:
     v = np.zeros(n_states)
     for _ in range(max_sweeps):
         v_new = step(v)
-        if np.max(np.abs(v_new - v)) < theta:
+        change = v_new - v if signed else np.abs(v_new - v)
+        if np.max(change) < theta:
             return v_new
         v = v_new
     raise RuntimeError("the variant did not converge")
@@ -280,6 +327,13 @@ _BELLMAN_MISTAKES = [
         "not γ (R(s,a) + Σ_s′ P(s,a,s′) v(s′)).",
     ),
     Diagnostic(
+        "max_from_zero",
+        lambda P, R, v, gamma: np.maximum(_q_of(P, R, v, gamma).max(axis=1), 0.0),
+        "Started the maximum at 0. Your backup never goes below 0 (best = 0 before the loop over actions), but "
+        "values can be negative: where every action costs, the best one is still negative. Start from the first "
+        "action's value or -np.inf, or take q.max(axis=1).",
+    ),
+    Diagnostic(
         "separate_maxima",
         lambda P, R, v, gamma: R.max(axis=1) + gamma * (P @ v).max(axis=1),
         "Maximised reward and future value separately. One action must be best for their sum: "
@@ -288,11 +342,18 @@ _BELLMAN_MISTAKES = [
 ]
 
 
-def _vi_variant(backup: Any) -> Any:
+def _vi_variant(backup: Any, *, signed: bool = False) -> Any:
     def variant(P: np.ndarray, R: np.ndarray, gamma: float, theta: float) -> np.ndarray:
-        return _iterate(lambda v: backup(P, R, v, gamma), P.shape[0], theta)
+        return _iterate(lambda v: backup(P, R, v, gamma), P.shape[0], theta, signed=signed)
 
     return variant
+
+
+_SIGNED_STOP = (
+    "Stopped on the largest increase, not the largest change. Your loop ends when max_s (v_new(s) − v(s)) < θ; "
+    "when every reward is a cost the values only go down, so that is true after the first sweep. Test the size "
+    "of the change: np.max(np.abs(v_new - v)) < theta."
+)
 
 
 def _vi_q(P: np.ndarray, R: np.ndarray, gamma: float, theta: float) -> np.ndarray:
@@ -330,6 +391,11 @@ _VALUE_ITERATION_MISTAKES = [
         "one value per state.",
     ),
     Diagnostic(
+        "signed_stopping_test",
+        _vi_variant(lambda P, R, v, gamma: _q_of(P, R, v, gamma).max(axis=1), signed=True),
+        _SIGNED_STOP,
+    ),
+    Diagnostic(
         "returned_policy",
         lambda P, R, gamma, theta: _vi_q(P, R, gamma, theta).argmax(axis=1),
         "Returned the greedy policy instead of the values. The exercise asks for v*, the values; the greedy "
@@ -338,9 +404,9 @@ _VALUE_ITERATION_MISTAKES = [
 ]
 
 
-def _pe_variant(backup: Any) -> Any:
+def _pe_variant(backup: Any, *, signed: bool = False) -> Any:
     def variant(P: np.ndarray, R: np.ndarray, pi: np.ndarray, gamma: float, theta: float) -> np.ndarray:
-        return _iterate(lambda v: backup(P, R, pi, v, gamma), P.shape[0], theta)
+        return _iterate(lambda v: backup(P, R, pi, v, gamma), P.shape[0], theta, signed=signed)
 
     return variant
 
@@ -375,6 +441,11 @@ _POLICY_EVALUATION_MISTAKES = [
         "action a by π(a|s) instead: Σ_a π(a|s) [R(s,a) + γ Σ_s′ P(s,a,s′) v(s′)].",
     ),
     Diagnostic(
+        "signed_stopping_test",
+        _pe_variant(lambda P, R, pi, v, gamma: (pi * _q_of(P, R, v, gamma)).sum(axis=1), signed=True),
+        _SIGNED_STOP,
+    ),
+    Diagnostic(
         "returned_q",
         _pe_q,
         "Returned Q^π instead of v^π. Your array has one value per state and action; return "
@@ -385,17 +456,22 @@ _POLICY_EVALUATION_MISTAKES = [
 
 def _not_converged(runs: list[Run], expected: list[Run], cases: list[Case]) -> str | None:
     """Explain results of the right shape that are close to the values but not within the tolerance."""
-    worst = 0.0
-    for got, want in zip(runs, expected, strict=True):
+    worst, worst_short = 0.0, 0.0
+    for got, want, case in zip(runs, expected, cases, strict=True):
         g, w = np.asarray(got.value, dtype=float), np.asarray(want.value, dtype=float)
         if g.shape != w.shape or not np.all(np.isfinite(g)):
             return None
-        worst = max(worst, float(np.max(np.abs(g - w))))
+        error = float(np.max(np.abs(g - w)))
+        worst = max(worst, error)
+        if "long horizon" not in case.tags:  # there a fixed number of sweeps is still far off
+            worst_short = max(worst_short, error)
     scale = max(float(np.max(np.abs(np.asarray(w.value)))) for w in expected)
-    if 0 < worst < 0.02 * max(scale, 1.0):
+    if 0 < worst and worst_short < 0.02 * max(scale, 1.0):
         return (
-            f"Close, but not converged. Your values are off by up to {worst:.3g}. Keep sweeping until "
-            "the largest change max_s |v_new(s) − v(s)| is below theta (the argument), and return the last sweep."
+            f"Close, but not converged. Your values are off by up to {worst:.3g} (most on the long horizon, where "
+            "values take thousands of sweeps to settle). Keep sweeping until the largest change "
+            "max_s |v_new(s) − v(s)| is below theta (the argument), not a fixed number of sweeps, and return the "
+            "last sweep."
         )
     return None
 
@@ -882,7 +958,7 @@ VALUE_ITERATION = register(
         atol=1e-6,
         rtol=1e-6,
         explain=_not_converged,
-        tag_hints={"γ = 0": "With γ = 0, v*(s) = max_a R(s,a)."},
+        tag_hints={**_PLANNING_HINTS, "γ = 0": "With γ = 0, v*(s) = max_a R(s,a)."},
         notebook=_NOTEBOOK,
     )
 )
@@ -899,6 +975,7 @@ POLICY_EVALUATION = register(
         atol=1e-6,
         rtol=1e-6,
         explain=_not_converged,
+        tag_hints=_PLANNING_HINTS,
         notebook=_NOTEBOOK,
     )
 )
