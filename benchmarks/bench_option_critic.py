@@ -55,8 +55,9 @@ from torch import nn
 from torch.distributions import Bernoulli, Categorical
 
 from hrl_teach.deep.networks import SparseRows, StackedParams, init_stacked_params
+from hrl_teach.deep.oc_config import OptionCriticConfig, preset
 from hrl_teach.deep.oc_losses import epsilon_schedule
-from hrl_teach.deep.option_critic import OptionCriticConfig, OptionCriticTrainer, preset
+from hrl_teach.deep.option_critic import OptionCriticTrainer
 from hrl_teach.deep.replay import PoseObserver, UniformStream
 from hrl_teach.envs.continuous import ContinuousMaze, ContinuousMazeVectorEnv
 
@@ -191,7 +192,7 @@ def authors_actor_loss(obs, option, logp, entropy, reward, done, next_obs, model
     gt = reward + (1 - done) * cfg.gamma * (
         (1 - next_option_term_prob) * next_Q_prime[option] + next_option_term_prob * next_Q_prime.max(dim=-1)[0]
     )
-    termination_loss = option_term_prob * (Q[option].detach() - Q.max(dim=-1)[0].detach() + cfg.termination_reg)
+    termination_loss = option_term_prob * (Q[option].detach() - Q.max(dim=-1)[0].detach() + cfg.xi)
     termination_loss = termination_loss * (1 - done)
     policy_loss = -logp * (gt.detach() - Q[option]) - cfg.entropy_reg * entropy
     return (termination_loss + policy_loss).sum()
@@ -313,7 +314,7 @@ def cross_check(maze: str, n_steps: int, seed: int = 3, backend: str = "numba") 
     trainer = OptionCriticTrainer([cfg])
     init = trainer.params.select([0], requires_grad=False)
     base = AuthorsLoop(cfg, LibraryDraws(seed, cfg.batch_size), init=init)
-    trainer.train(max_steps=n_steps)
+    trainer.advance(n_steps)
     base.run(n_steps)
     lib_lengths = [r["length"] for r in trainer.records]
     assert lib_lengths == base.episode_lengths[: len(lib_lengths)], (lib_lengths, base.episode_lengths)
@@ -344,7 +345,7 @@ def library_row(name: str, k: int, maze: str, steps: int, **overrides) -> Row:
     trainer = OptionCriticTrainer([preset("paper", maze=maze, seed=s, **overrides) for s in range(k)])
 
     def run(n: int) -> int:
-        trainer.train(max_steps=n)
+        trainer.advance(n)
         return n * len(trainer.slot_agent)
 
     return Row(name, k, run, steps)
@@ -432,7 +433,7 @@ def design_microbench(k: int, repeats: int) -> dict[str, float]:
     """
     from torch.func import functional_call, grad, vmap
 
-    from hrl_teach.deep.networks import StackedRMSprop
+    from hrl_teach.deep.rmsprop import StackedRMSprop
 
     in_dim, rows = 1024, 33
     env = ContinuousMazeVectorEnv(1, "four_rooms")

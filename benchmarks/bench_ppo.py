@@ -136,11 +136,11 @@ def sb3_runner(cfg: PPOConfig, gym_id: str, iterations: int, fused: bool = False
 
 def ours_runner(cfg: PPOConfig, agents: int, iterations: int) -> tuple[Callable[[], None], int]:
     trainer = PPOTrainer.from_seeds(cfg, range(agents))
-    trainer.train(max_iterations=1)  # warm-up iteration
+    trainer.advance(1 * trainer.configs[0].n_steps)  # warm-up iteration
 
     def run() -> None:
-        trainer.train(max_iterations=iterations)
-        assert not trainer.done, "an agent stopped during the benchmark; raise step_cap"
+        trainer.advance(iterations * trainer.configs[0].n_steps)
+        assert not trainer.finished, "an agent stopped during the benchmark; raise step_cap"
 
     return run, cfg.n_steps * iterations * agents
 

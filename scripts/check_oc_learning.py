@@ -45,8 +45,8 @@ def run_batch(configs, label: str, out_dir: Path | None) -> pd.DataFrame:
     t0 = time.perf_counter()
     trainer = OptionCriticTrainer(configs)
     last = t0
-    while len(trainer.slot_agent):
-        trainer.train(max_steps=10_000)
+    while not trainer.finished:
+        trainer.advance(10_000)
         if time.perf_counter() - last > 60:
             last = time.perf_counter()
             print(
@@ -66,14 +66,14 @@ def run_batch(configs, label: str, out_dir: Path | None) -> pd.DataFrame:
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
         res.episodes.to_csv(out_dir / f"{label}_episodes.csv", index=False)
-        np.savez_compressed(out_dir / f"{label}_maps.npz", **res.maps)
+        np.savez_compressed(out_dir / f"{label}_maps.npz", **res.arrays)
     return agents
 
 
 def summary(agents: pd.DataFrame) -> str:
     cols = [
         "seed",
-        "termination_reg",
+        "xi",
         "converged",
         "convergence_steps",
         "best_length",
@@ -117,12 +117,12 @@ def main(argv: list[str] | None = None) -> int:
         # One batch for four rooms: the paper's ξ = 0.01 and, for the degeneration check, ξ = 0 and a large ξ.
         configs = [preset(maze="four_rooms", seed=s, step_cap=cap) for s in seeds]
         if "degeneration" in parts:
-            configs += [replace(c, termination_reg=xi) for xi in (0.0, args.large_xi) for c in configs[:n_seeds]]
+            configs += [replace(c, xi=xi) for xi in (0.0, args.large_xi) for c in configs[:n_seeds]]
         print(f"four rooms: {len(configs)} agents in lockstep")
         agents = run_batch(configs, "four_rooms", args.out)
         tables.append(agents)
         save()
-        paper = agents[agents.termination_reg == 0.01]
+        paper = agents[agents.xi == 0.01]
         print(summary(agents))
         if "four_rooms" in parts:
             found = int((paper.best_length < 50).sum())
@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         if "degeneration" in parts:
             lengths = {}
             for column in ("mean_option_length", "mean_option_run"):  # completed options (the authors'), all runs
-                by_xi = agents.groupby("termination_reg")[column].mean()
+                by_xi = agents.groupby("xi")[column].mean()
                 lengths[column] = (by_xi[0.0], by_xi[0.01], by_xi[args.large_xi])
             short, mid, long = lengths["mean_option_run"]
             authors = ", ".join(f"{v:.2f}" for v in lengths["mean_option_length"])
@@ -161,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
             print(summary(agents))
             converged = int(agents.converged.sum())
             four = [t for t in tables if (t.label == "four_rooms").any()]
-            four_median = float(four[0][four[0].termination_reg == 0.01].convergence_steps.median()) if four else None
+            four_median = float(four[0][four[0].xi == 0.01].convergence_steps.median()) if four else None
             median = float(agents.convergence_steps.median())
             sooner = four_median is None or median < 0.5 * four_median
             checks.append(

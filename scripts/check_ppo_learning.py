@@ -57,20 +57,20 @@ def check_maze(maze: str, seeds: list[int], hidden: tuple[int, ...], step_cap: i
     shortest = len(get_maze(maze).shortest_path()[0])
     print(f"\n=== {maze}: {len(seeds)} seeds batched, hidden {hidden}, step cap {step_cap:,}", flush=True)
     t0 = time.perf_counter()
-    while not trainer.done:
-        trainer.train(max_iterations=5)
-        e = trainer.result().episodes
+    while not trainer.finished:
+        trainer.advance(5 * trainer.configs[0].n_steps)
+        e = trainer.results().episodes
         recent = e.groupby("agent").tail(20).groupby("agent").length.mean().round(0).tolist()
         print(
             f"  {time.perf_counter() - t0:7.0f} s, {int(trainer.agent_steps.max()):>7,} steps/agent: "
             f"mean of last 20 episodes {recent}, ε {trainer.epsilon.tolist()}",
             flush=True,
         )
-    result = trainer.result()
+    result = trainer.results()
     seconds = time.perf_counter() - t0
     sampled = evaluate(trainer, 20).groupby("agent").length.mean()
     greedy = evaluate(trainer, 20, greedy=True).groupby("agent").length.mean()
-    summary = result.summary.copy()
+    summary = result.agents.copy()
     summary["eval_sampled"] = sampled.values
     summary["eval_greedy"] = greedy.values
     summary["epsilon_steps"] = [epsilon_steps(result.episodes[result.episodes.agent == k]) for k in summary.agent]
@@ -88,7 +88,7 @@ def check_maze(maze: str, seeds: list[int], hidden: tuple[int, ...], step_cap: i
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         result.episodes.to_csv(out / f"{maze}_episodes.csv", index=False)
-        result.updates.to_csv(out / f"{maze}_updates.csv", index=False)
+        result.extras["updates"].to_csv(out / f"{maze}_updates.csv", index=False)
         summary.to_csv(out / f"{maze}_summary.csv", index=False)
     summary.insert(0, "maze", maze)
     return summary

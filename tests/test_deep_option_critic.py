@@ -1,4 +1,4 @@
-"""The batched deep Option-Critic trainer (hrl_teach.deep.option_critic) and its network and replay.
+"""The batched deep Option-Critic trainer (hrl_teach.deep.option_critic), its backends, network and replay.
 
 Shapes and parameter counts; the stacked network against the one-agent module; observations
 rebuilt from poses against the environment; one agent alone equal to the same agent inside a
@@ -15,15 +15,19 @@ import sys
 from dataclasses import replace
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 
 from hrl_teach.deep import OptionCriticTrainer, parameter_count, preset
 from hrl_teach.deep.networks import OptionCriticNet, SparseRows, StackedParams, init_stacked_params
+from hrl_teach.deep.oc_config import FOUR_ROOMS_SUBGOALS, OptionCriticConfig
 from hrl_teach.deep.oc_losses import epsilon_schedule
-from hrl_teach.deep.option_critic import FOUR_ROOMS_SUBGOALS, OptionCriticConfig, handset_targets, quadrant_room
+from hrl_teach.deep.oc_terminations import handset_region_radius, handset_targets, quadrant_room
 from hrl_teach.deep.replay import PoseObserver, PoseReplay, UniformStream
+from hrl_teach.deep.trainer import Trainer, TrainingResults
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
+from hrl_teach.errors import UserError
 
 SMALL = "one_room_small_obstacles"  # 256 inputs: the fastest maze for tests
 
@@ -135,27 +139,41 @@ def test_uniform_streams_do_not_depend_on_the_other_agents():
 
 
 # --------------------------------------------------------------------------- the trainer
-def test_one_agent_alone_equals_the_same_agent_in_a_batch_of_eight():
-    steps = 3000
-    mine = preset(maze=SMALL, seed=5, epsilon_decay=1500.0)
-    alone = OptionCriticTrainer(mine).train(steps)
-    others = [replace(mine, seed=s) for s in (0, 1, 2, 3, 4, 6)] + [replace(mine, seed=9, termination_reg=0.05)]
-    batch = OptionCriticTrainer([*others[:3], mine, *others[3:]]).train(steps)
-    a = alone.results(maps=False).episodes
+@pytest.mark.slow
+def test_one_agent_alone_equals_the_same_agent_in_a_batch_of_five_for_20000_steps():
+    """The numba backend's per-agent arithmetic does not depend on K: the same bytes alone and in a batch.
+
+    The batch shrinks on the way (two agents hit their step caps and are retired), its agents
+    differ in ξ, learning rate and ε schedule, and the agent sits in the middle of it. Over
+    20,000 steps any difference in one float would have grown into different episodes.
+    """
+    steps = 20_000
+    mine = preset(maze=SMALL, seed=5, epsilon_decay=5000.0, stop_threshold=1, max_episode_steps=400)
+    others = [
+        replace(mine, seed=0, step_cap=3000),
+        replace(mine, seed=9, xi=0.05, learning_rate=1e-3),
+        replace(mine, seed=2, epsilon_decay=1000.0, step_cap=8000),
+        replace(mine, seed=7, xi=0.0),
+    ]
+    alone = OptionCriticTrainer(mine).advance(steps)
+    batch = OptionCriticTrainer([*others[:2], mine, *others[2:]]).advance(steps)
+    assert len(batch.slot_agent) == 3  # two of the five were retired mid-run
+    a = alone.results(maps=False).episodes.drop(columns="agent")
     b = batch.results(maps=False).episodes
-    b = b[b.agent == 3]
-    assert len(a) >= 5
-    assert a["length"].tolist() == b["length"].tolist()
-    assert a["mean_option_length"].tolist() == b["mean_option_length"].tolist()
-    for x, y in zip(_params_of(alone, 0), _params_of(batch, 3), strict=True):
-        assert torch.equal(x, y)  # the numba backend: bit for bit (per-agent loops)
+    b = b[b.agent == 2].drop(columns="agent").reset_index(drop=True)
+    assert len(a) >= 40
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    for x, y in zip(_params_of(alone, 0), _params_of(batch, 2), strict=True):
+        assert torch.equal(x, y)
+    slot = int(np.flatnonzero(batch.slot_agent == 2)[0])
+    np.testing.assert_array_equal(alone.optimiser.w1_square_avg[0], batch.optimiser.w1_square_avg[slot])
 
 
 def test_torch_backend_one_agent_alone_equals_the_same_agent_in_a_batch():
     steps = 1500
     mine = preset(maze=SMALL, seed=5, epsilon_decay=1500.0, backend="torch")
-    alone = OptionCriticTrainer(mine).train(steps)
-    batch = OptionCriticTrainer([replace(mine, seed=0), mine, replace(mine, seed=9, termination_reg=0.05)]).train(steps)
+    alone = OptionCriticTrainer(mine).advance(steps)
+    batch = OptionCriticTrainer([replace(mine, seed=0), mine, replace(mine, seed=9, xi=0.05)]).advance(steps)
     a = alone.results(maps=False).episodes
     b = batch.results(maps=False).episodes
     assert a["length"].tolist() == b[b.agent == 1]["length"].tolist()
@@ -167,8 +185,7 @@ def _fork(trainer: OptionCriticTrainer, path, backend: str) -> OptionCriticTrain
     """A copy of ``trainer``'s whole state that continues with another backend."""
     trainer.save(path)
     twin = OptionCriticTrainer.load(path)
-    twin.cfg = replace(twin.cfg, backend=backend)
-    twin._act = twin._act_forward(twin.obs)
+    twin.use_backend(backend)
     return twin
 
 
@@ -186,8 +203,8 @@ def _fork(trainer: OptionCriticTrainer, path, backend: str) -> OptionCriticTrain
 def test_numba_update_equals_the_autograd_reference(tmp_path, variant):
     """From the same state, 8 steps (two critic updates) by hand-differentiated kernels and by autograd agree."""
     maze = "four_rooms" if variant.get("termination") == "handset" else SMALL
-    configs = [preset(maze=maze, seed=s, termination_reg=xi, **variant) for s, xi in ((0, 0.01), (1, 0.2))]
-    trainer = OptionCriticTrainer(configs).train(41)
+    configs = [preset(maze=maze, seed=s, xi=xi, **variant) for s, xi in ((0, 0.01), (1, 0.2))]
+    trainer = OptionCriticTrainer(configs).advance(41)
     fast, ref = _fork(trainer, tmp_path / "a.pt", "numba"), _fork(trainer, tmp_path / "b.pt", "torch")
     for _ in range(8):
         fast.step()
@@ -206,8 +223,8 @@ def test_numba_update_equals_the_autograd_reference(tmp_path, variant):
 
 def test_backends_make_the_same_decisions_for_1500_steps():
     cfg = preset(maze=SMALL, seed=3, epsilon_decay=1000.0)
-    fast = OptionCriticTrainer(cfg).train(1500)
-    ref = OptionCriticTrainer(replace(cfg, backend="torch")).train(1500)
+    fast = OptionCriticTrainer(cfg).advance(1500)
+    ref = OptionCriticTrainer(replace(cfg, backend="torch")).advance(1500)
     a, b = fast.results(maps=False).episodes, ref.results(maps=False).episodes
     assert len(a) >= 4 and a["length"].tolist() == b["length"].tolist()
     for x, y in zip(_params_of(fast, 0), _params_of(ref, 0), strict=True):
@@ -215,26 +232,51 @@ def test_backends_make_the_same_decisions_for_1500_steps():
 
 
 def test_deterministic_and_resume_gives_the_uninterrupted_run(tmp_path):
-    configs = [preset(maze=SMALL, seed=1), preset(maze=SMALL, seed=2, step_cap=600, termination_reg=0.0)]
-    whole = OptionCriticTrainer(configs).train(2400)
-    first = OptionCriticTrainer(configs).train(1200)
+    configs = [preset(maze=SMALL, seed=1), preset(maze=SMALL, seed=2, step_cap=600, xi=0.0)]
+    whole = OptionCriticTrainer(configs).advance(2400)
+    first = OptionCriticTrainer(configs).advance(1200)
     assert len(first.slot_agent) == 1  # agent 1 hit its step cap and was retired
     path = first.save(tmp_path / "oc.pt")
-    resumed = OptionCriticTrainer.load(path).train(1200)
+    resumed = OptionCriticTrainer.load(path).advance(1200)
     r_whole, r_resumed = whole.results(), resumed.results()
     assert r_whole.episodes.equals(r_resumed.episodes)
     assert r_whole.agents.equals(r_resumed.agents)
     for agent in (0, 1):
         for x, y in zip(_params_of(whole, agent), _params_of(resumed, agent), strict=True):
             assert torch.equal(x, y)
-    np.testing.assert_array_equal(r_whole.maps["q"], r_resumed.maps["q"])
+    np.testing.assert_array_equal(r_whole.arrays["q"], r_resumed.arrays["q"])
     assert bool(r_whole.agents.loc[1, "stopped"]) and not bool(r_whole.agents.loc[1, "converged"])
     assert r_whole.agents.loc[1, "convergence_steps"] >= 600
 
 
+def test_checkpoints_run_no_code_and_bad_files_are_one_line_errors(tmp_path):
+    trainer = OptionCriticTrainer(preset(maze=SMALL, seed=1, max_episode_steps=100)).advance(150)
+    path = trainer.save(tmp_path / "oc.pt")
+    torch.load(path, weights_only=True)  # tensors and plain values only: nothing to unpickle that could run code
+    good = path.read_bytes()
+    (tmp_path / "cut.pt").write_bytes(good[: len(good) // 2])
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint at all")
+    torch.save({"format": "something else", "configs": "[]"}, tmp_path / "other.pt")
+    for name in ("cut.pt", "junk.pt", "other.pt", "missing.pt"):
+        with pytest.raises(UserError, match=name) as caught:
+            OptionCriticTrainer.load(tmp_path / name)
+        assert "\n" not in str(caught.value)
+    with pytest.raises(UserError, match="CPU only"):
+        OptionCriticTrainer(preset(maze=SMALL), device="meta")
+
+
+def test_the_trainer_interface():
+    trainer = OptionCriticTrainer([preset(maze=SMALL, seed=0, step_cap=300), preset(maze=SMALL, seed=1)])
+    assert isinstance(trainer, Trainer) and trainer.steps == 0 and not trainer.finished
+    assert trainer.advance(120) is trainer and trainer.steps == 120
+    res = trainer.results(maps=False)
+    assert isinstance(res, TrainingResults) and res.extras == {} and res.arrays == {}
+    assert list(res.agents["xi"]) == [0.01, 0.01]
+
+
 def test_results_format_and_epsilon_schedule():
     cfg = preset(maze=SMALL, seed=0, epsilon_decay=700.0, epsilon_min=0.05)
-    trainer = OptionCriticTrainer(cfg).train(1500)
+    trainer = OptionCriticTrainer(cfg).advance(1500)
     res = trainer.results(resolution=0.25)
     ep = res.episodes
     assert {"length", "return", "best_length", "best_at_step", "mean_option_length", "usage_3"} <= set(ep.columns)
@@ -243,7 +285,7 @@ def test_results_format_and_epsilon_schedule():
     usage = ep[[f"usage_{o}" for o in range(4)]].sum(axis=1)
     assert (usage == ep["length"]).all()
     assert (ep["best_length"] == ep["length"].cummin()).all()
-    m = res.maps
+    m = res.arrays
     assert m["q"].shape == (1, 4, 24, 24) and m["termination"].shape == (1, 4, 24, 24)
     assert m["greedy_option"].shape == (1, 24, 24) and (m["greedy_option"][0][~m["free"]] == -1).all()
     assert set(np.unique(m["greedy_action"])) <= set(range(8))
@@ -253,17 +295,17 @@ def test_results_format_and_epsilon_schedule():
 
 def test_train_runs_until_every_agent_has_stopped():
     configs = [preset(maze=SMALL, seed=0, step_cap=700), preset(maze=SMALL, seed=1, step_cap=300)]
-    trainer = OptionCriticTrainer(configs).train()
-    assert len(trainer.slot_agent) == 0 and trainer.params.n_agents == 0
+    trainer = OptionCriticTrainer(configs).advance()
+    assert trainer.finished and trainer.params.n_agents == 0
     res = trainer.results(resolution=0.5)
     assert res.agents["stopped"].all() and (res.agents["convergence_steps"] >= [700, 300]).all()
-    assert res.maps["q"].shape[0] == 2
+    assert res.arrays["q"].shape[0] == 2
     steps_at_stop = res.episodes.groupby("agent")["steps"].max()
     assert steps_at_stop[1] < steps_at_stop[0]  # agent 1 stopped first; its robot's later steps were not counted
 
 
 def test_every_step_variant_ends_every_option_after_one_step():
-    trainer = OptionCriticTrainer(preset(maze=SMALL, seed=0, termination="every_step")).train(1500)
+    trainer = OptionCriticTrainer(preset(maze=SMALL, seed=0, termination="every_step")).advance(1500)
     assert trainer.params.wb is None
     ep = trainer.results(maps=False).episodes
     assert (ep["mean_option_length"] == 1.0).all() and (ep["mean_option_run"] == 1.0).all()
@@ -283,7 +325,7 @@ def test_handset_terminations_at_hand_picked_positions():
         (0.5, -2.0): [0, 0, 0, 0],  # 0.5 m from a sub-goal: outside its region
     }
     poses = np.array([[[x, y, 0.0] for x, y in points]])
-    beta = trainer._handset_beta(observer.sparse(poses, 1e-20))[0]
+    beta = trainer.termination.beta(observer.sparse(poses, 1e-20))[0]
     np.testing.assert_array_equal(beta, np.array(list(points.values()), dtype=np.float32))
     # the threshold itself: cos just above 0.3 terminates, just below does not
     targets = handset_targets(observer, FOUR_ROOMS_SUBGOALS)
@@ -291,14 +333,14 @@ def test_handset_terminations_at_hand_picked_positions():
     pcs = observer.place_cells_at([(x, 0.5) for x in xs]).astype(np.float64)
     cos = pcs @ targets[1] / (np.linalg.norm(pcs, axis=1) * np.linalg.norm(targets[1]))
     line = np.array([[[x, 0.5, 0.0] for x in xs]])
-    ends = trainer._handset_beta(observer.sparse(line, 1e-20))[0, :, 1] > 0.5
+    ends = trainer.termination.beta(observer.sparse(line, 1e-20))[0, :, 1] > 0.5
     crossing = np.flatnonzero(np.diff(cos > 0.3))
     assert len(crossing) >= 1 and np.array_equal(ends, cos > 0.3)
 
 
 def test_handset_run_chooses_options_by_room():
     assert quadrant_room(np.array([[-4, -4], [4, -4], [-4, 4], [4, 4]]), (-5, 5, -5, 5)).tolist() == [0, 1, 2, 3]
-    trainer = OptionCriticTrainer(preset(termination="handset", seed=0, max_episode_steps=300)).train(700)
+    trainer = OptionCriticTrainer(preset(termination="handset", seed=0, max_episode_steps=300)).advance(700)
     assert trainer.params.wb is None
     first_options = trainer.ep_options[0, 0]  # every episode starts in the south-west room: option 0
     assert first_options == 0
@@ -315,15 +357,15 @@ def test_bacon_switches_change_the_run():
         "expected": replace(base, option_value="expected"),
         "no_baseline": replace(base, policy_baseline=False),
     }.items():
-        runs[name] = _params_of(OptionCriticTrainer(cfg).train(300), 0)
+        runs[name] = _params_of(OptionCriticTrainer(cfg).advance(300), 0)
         assert all(torch.isfinite(p).all() for p in runs[name])
     for name in ("s_next", "expected", "no_baseline"):
         assert any(not torch.equal(x, y) for x, y in zip(runs[name], runs["authors"], strict=True)), name
 
 
 def test_config_validation():
-    with pytest.raises(ValueError, match="termination_reg"):
-        OptionCriticConfig(termination_reg=-0.01)
+    with pytest.raises(UserError, match="xi"):
+        OptionCriticConfig(xi=-0.01)
     with pytest.raises(ValueError, match="termination"):
         OptionCriticConfig(termination="sometimes")
     with pytest.raises(ValueError, match="sub-goals"):
@@ -345,7 +387,7 @@ def test_learning_beats_a_random_policy_on_the_large_obstacle():
     gradient leaves an agent near the random policy or worse.
     """
     maze, steps, window = "one_room_large_obstacle", 8000, 2000
-    trainer = OptionCriticTrainer([preset(maze=maze, seed=s) for s in range(4)]).train(steps)
+    trainer = OptionCriticTrainer([preset(maze=maze, seed=s) for s in range(4)]).advance(steps)
     ep = trainer.results(maps=False).episodes
     learned = ep[ep["steps"] > steps - window]
     env = ContinuousMazeVectorEnv(64, maze, observation="xy")
@@ -374,8 +416,8 @@ def test_degeneration_large_xi_gives_long_options_xi_zero_short_ones():
     fails them. (By the authors' measure, completed options only, the ξ = 0.1 agents read
     18 and 1.7: the long options are the ones an episode's end cuts off.)
     """
-    configs = [preset(maze="one_room_large_obstacle", seed=s, termination_reg=xi) for xi in (0.0, 0.1) for s in (0, 1)]
-    ep = OptionCriticTrainer(configs).train(6000).results(maps=False).episodes
+    configs = [preset(maze="one_room_large_obstacle", seed=s, xi=xi) for xi in (0.0, 0.1) for s in (0, 1)]
+    ep = OptionCriticTrainer(configs).advance(6000).results(maps=False).episodes
     late = ep[ep["steps"] > 3000].groupby("agent")["mean_option_run"].mean()
     short, long = late[[0, 1]], late[[2, 3]]
     assert (short < 1.5).all(), late.tolist()
@@ -386,7 +428,7 @@ def test_runs_with_numba_jit_disabled():
     code = (
         "from hrl_teach.deep import OptionCriticTrainer, preset\n"
         "t = OptionCriticTrainer([preset(maze='one_room_small_obstacles', seed=s, batch_size=4) for s in (0, 1)])\n"
-        "t.train(60)\n"
+        "t.advance(60)\n"
         "print(len(t.records), t.steps)\n"
     )
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
@@ -396,8 +438,6 @@ def test_runs_with_numba_jit_disabled():
 
 
 def test_handset_region_grows_with_the_place_cell_radius():
-    from hrl_teach.deep.option_critic import handset_region_radius
-
     small, paper, large = (handset_region_radius(r) for r in (0.2, 0.4, 0.8))
     assert 0.1 < paper < 0.4 and small < paper < large
     assert large == pytest.approx(0.59 * 0.81, rel=0.35)  # the fine-grid formula ≈ 0.59 (r + 0.01)

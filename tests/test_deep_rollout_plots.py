@@ -22,7 +22,9 @@ from matplotlib.image import AxesImage
 from matplotlib.quiver import Quiver
 
 from hrl_teach.deep.networks import N_ACTIONS, StackedParams
-from hrl_teach.deep.option_critic import OptionCriticTrainer, preset, quadrant_room
+from hrl_teach.deep.oc_config import preset
+from hrl_teach.deep.oc_terminations import quadrant_room
+from hrl_teach.deep.option_critic import OptionCriticTrainer
 from hrl_teach.deep.plots import plot_greedy_option_map, plot_option_path, plot_termination_maps
 from hrl_teach.deep.rollout import Rollout, rollout, rollout_params
 from hrl_teach.envs.continuous import ContinuousMaze
@@ -91,7 +93,7 @@ def cfg():
 def trained():
     """Two agents trained briefly together (enough for the networks to be far from their start)."""
     trainer = OptionCriticTrainer([preset(maze=MAZE, seed=s, max_episode_steps=200) for s in (0, 1)])
-    return trainer.train(700)
+    return trainer.advance(700)
 
 
 # =========================================================================== rollouts of hand-set agents

@@ -156,9 +156,9 @@ def test_several_by_columns_make_tuple_groups():
 
 
 def test_numeric_groups_are_labelled_with_their_column():
-    agents = pd.DataFrame({"termination_reg": [0.0, 0.0, 0.05, 0.05], "convergence_steps": [1.0, 2.0, 3.0, 4.0]})
-    ax = plot_convergence(agents, "termination_reg")
-    assert ax.get_xticklabels()[1].get_text() == "termination_reg 0.05\nn = 2"
+    agents = pd.DataFrame({"xi": [0.0, 0.0, 0.05, 0.05], "convergence_steps": [1.0, 2.0, 3.0, 4.0]})
+    ax = plot_convergence(agents, "xi")
+    assert ax.get_xticklabels()[1].get_text() == "xi 0.05\nn = 2"
 
 
 def test_draws_on_the_given_axes():
@@ -195,7 +195,7 @@ PAPER = pd.DataFrame(
 def sweep_table() -> pd.DataFrame:
     return pd.DataFrame(
         {
-            "termination_reg": [0.1, 0.1, 0.0, 0.0, 0.05, 0.05],
+            "xi": [0.1, 0.1, 0.0, 0.0, 0.05, 0.05],
             "mean_option_length": [80.0, 100.0, 1.0, 1.02, 2.0, math.nan],
             "convergence_steps": [500.0, 480.0, 130.0, 110.0, 200.0, 260.0],
         }
@@ -221,7 +221,7 @@ def test_sweep_whiskers_are_mean_ci_and_need_two_values():
     got = whiskers(plot_xi_sweep(agents, PAPER))
     assert [x for x, _, _ in got] == pytest.approx([0.0, 0.1])  # ξ = 0.05 has one finite value: no whisker
     for x, low, high in got:
-        _, ci_low, ci_high = mean_ci(agents.loc[agents.termination_reg == x, "mean_option_length"])
+        _, ci_low, ci_high = mean_ci(agents.loc[agents.xi == x, "mean_option_length"])
         assert (low, high) == pytest.approx((ci_low, ci_high))
 
 
@@ -244,7 +244,7 @@ def test_sweep_seeds_are_dots_at_their_xi():
 @pytest.mark.parametrize(
     ("agents", "paper", "kwargs", "match"),
     [
-        (sweep_table().drop(columns="termination_reg"), PAPER, {}, "no column 'termination_reg'"),
+        (sweep_table().drop(columns="xi"), PAPER, {}, "no column 'xi'"),
         (sweep_table(), PAPER, {"column": "best_length"}, "no column 'best_length'"),
         (sweep_table(), PAPER, {"paper_column": "path"}, "paper has no column 'path'"),
         (sweep_table(), PAPER.drop(columns="xi"), {}, "paper has no column 'xi'"),
@@ -260,14 +260,12 @@ def test_learning_curves_draw_one_line_per_agent_and_one_legend_entry_per_label(
     rows = []
     for agent, xi in enumerate((0.0, 0.0, 0.1, 0.1)):
         for e in range(5):
-            rows.append(
-                {"condition": "sweep", "agent": agent, "termination_reg": xi, "length": 100 - e, "steps": 100 * (e + 1)}
-            )
-    ax = plot_learning_curves(pd.DataFrame(rows), label="termination_reg", window=1, threshold=None)
+            rows.append({"condition": "sweep", "agent": agent, "xi": xi, "length": 100 - e, "steps": 100 * (e + 1)})
+    ax = plot_learning_curves(pd.DataFrame(rows), label="xi", window=1, threshold=None)
     lines = ax.get_lines()
     assert len(lines) == 4
     for line in lines:
         assert np.all(np.diff(line.get_xdata()) > 0)  # steps only go forward within a line
-    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["termination_reg 0.0", "termination_reg 0.1"]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["xi 0.0", "xi 0.1"]
     assert lines[0].get_color() == lines[1].get_color() != lines[2].get_color()
     plt.close(ax.figure)

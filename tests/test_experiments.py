@@ -41,7 +41,7 @@ def test_experiment_1_at_paper_scale_is_oc_and_ppo_on_three_mazes_plus_the_model
         assert [cfg.seed for cfg in c.configs] == [0, 1, 2, 3, 4]
         assert all(cfg.step_cap == 500_000 and cfg.maze == c.labels["maze"] for cfg in c.configs)
         if c.labels["algorithm"] == "OC":
-            assert all(isinstance(cfg, OptionCriticConfig) and cfg.termination_reg == 0.01 for cfg in c.configs)
+            assert all(isinstance(cfg, OptionCriticConfig) and cfg.xi == 0.01 for cfg in c.configs)
         else:
             assert all(isinstance(cfg, PPOConfig) for cfg in c.configs)
             assert {cfg.hidden for cfg in c.configs} == {MODEL_SIZES[c.labels["size"]]}
@@ -58,7 +58,7 @@ def test_experiments_2_and_3_compare_termination_modes_on_four_rooms():
 
 def test_experiment_4_is_one_batch_of_eleven_xi_times_five_seeds():
     (sweep,) = exp4.conditions(Scale.paper())
-    xis = sorted({round(cfg.termination_reg, 2) for cfg in sweep.configs})
+    xis = sorted({round(cfg.xi, 2) for cfg in sweep.configs})
     assert xis == [round(0.01 * i, 2) for i in range(11)] and len(sweep.configs) == 55
     assert {cfg.termination for cfg in sweep.configs} == {"learned"}
 
@@ -130,12 +130,12 @@ def test_experiment_4_anova_finds_options_that_lengthen_with_xi():
         }
         for xi in (0.0, 0.05, 0.1)
     }
-    claims = exp4.claims(_agents(groups, ("termination_reg",))).set_index("metric")
+    claims = exp4.claims(_agents(groups, ("xi",))).set_index("metric")
     assert claims.loc["average option length (steps)", "p_value"] < 1e-6
     assert claims.loc["average option length (steps)", "reason"] == "significance agrees"
     assert claims.loc["average option length (steps)", "verdict"] is Verdict.AGREES
     assert claims.loc["shortest path (steps)", "p_value"] > 1e-3  # paths drawn alike: no effect to find
-    table = exp4.paper_table(_agents(groups, ("termination_reg",)).assign(converged=True))
+    table = exp4.paper_table(_agents(groups, ("xi",)).assign(converged=True))
     assert table["option_length (paper)"].tolist() == [1.033, 8.655, 33.392]
 
 
@@ -171,7 +171,7 @@ def test_an_interrupted_experiment_finishes_the_missing_conditions_only(tmp_path
     assert list(agents.condition.unique()) == [c.name for c in conditions]
     pd.testing.assert_frame_equal(agents[agents.condition == conditions[0].name].reset_index(drop=True), first)
     assert set(episodes.variant) == {"learned", "every_step"}
-    assert {"steps", "seed", "termination_reg"} <= set(episodes.columns)
+    assert {"steps", "seed", "xi"} <= set(episodes.columns)
 
 
 def test_episodes_carry_a_steps_column_and_each_agents_seed_and_xi():
@@ -181,8 +181,8 @@ def test_episodes_carry_a_steps_column_and_each_agents_seed_and_xi():
     out = _with_agent_settings(ppo, pd.DataFrame({"agent": [0, 1], "seed": [5, 6]}))
     assert out["steps"].tolist() == [9, 17, 7] and out["seed"].tolist() == [5, 5, 6]
     oc = pd.DataFrame({"agent": [1, 0], "length": [3, 4], "steps": [3, 4]})
-    out = _with_agent_settings(oc, pd.DataFrame({"agent": [0, 1], "seed": [0, 1], "termination_reg": [0.0, 0.1]}))
-    assert out["termination_reg"].tolist() == [0.1, 0.0] and out["steps"].tolist() == [3, 4]
+    out = _with_agent_settings(oc, pd.DataFrame({"agent": [0, 1], "seed": [0, 1], "xi": [0.0, 0.1]}))
+    assert out["xi"].tolist() == [0.1, 0.0] and out["steps"].tolist() == [3, 4]
 
 
 def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):
@@ -207,8 +207,8 @@ def test_each_experiment_draws_its_own_figure_a_panel_per_metric(tmp_path):
     assert labels == ["convergence time (steps)", "shortest path (steps)", "average option length (steps)"]
     assert figure.get_suptitle().startswith("Experiment 2: learned terminations")
     assert result.path == tmp_path / "summary.png"
-    sweep = exp4.figure(exp4.Reproduction("exp4", exp4.claims(result.agents.assign(termination_reg=0.01)),
-                                          {"agents": result.agents.assign(termination_reg=0.01)}, scale=TINY))
+    sweep = exp4.figure(exp4.Reproduction("exp4", exp4.claims(result.agents.assign(xi=0.01)),
+                                          {"agents": result.agents.assign(xi=0.01)}, scale=TINY))
     assert [ax.get_ylabel() for ax in sweep.axes] == [
         "average option length (steps)", "convergence time (steps)", "shortest path (steps)"
     ]

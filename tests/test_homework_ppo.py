@@ -340,7 +340,7 @@ def _train(functions, iterations=3):
     """Train the tiny batch with some of the trainer's functions replaced (``PPOLosses``, as the notebook does)."""
     losses = PPOLosses(**{_LOSS_FIELDS[name]: fn for name, fn in functions.items()})
     trainer = PPOTrainer.from_seeds(TINY, [0, 1], losses=losses)
-    trainer.train(max_iterations=iterations)
+    trainer.advance(iterations * trainer.configs[0].n_steps)
     return trainer
 
 
@@ -356,7 +356,7 @@ def test_students_functions_train_the_library_trainer_as_its_own():
     )
     for a, b in zip(library.net.parameters(), students.net.parameters(), strict=True):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
-    assert library.result().episodes.equals(students.result().episodes)
+    assert library.results().episodes.equals(students.results().episodes)
 
 
 def test_a_wrong_function_in_the_trainer_shows():

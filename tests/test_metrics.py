@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from hrl_teach.experiments.metrics import OptionCriticStopping, PPOStopping, convergence_time, option_durations
+from hrl_teach.metrics import OptionCriticStopping, PPOStopping, convergence_time, option_durations
 
 
 def test_option_critic_rule_needs_21_quiet_episodes_after_a_path_under_50():

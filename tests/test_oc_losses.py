@@ -1,4 +1,5 @@
-"""The deep Option-Critic update rules (hrl_teach.deep.oc_losses) and optimiser on hand-computed numbers."""
+"""The deep Option-Critic update rules (hrl_teach.deep.oc_losses) on hand-computed numbers, the numba kernel's rules
+against them term by term, and the one RMSprop (hrl_teach.deep.rmsprop)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,9 @@ import pytest
 import torch
 
 from hrl_teach.deep import oc_losses as L
-from hrl_teach.deep.networks import SparseRows, StackedParams, StackedRMSprop, init_stacked_params
+from hrl_teach.deep import oc_numba as K
+from hrl_teach.deep.networks import SparseRows, StackedParams, init_stacked_params
+from hrl_teach.deep.rmsprop import StackedRMSprop, lazy_decay, rmsprop_step
 
 
 def t(values, dtype=torch.float32):
@@ -107,17 +110,108 @@ def test_policy_loss_does_not_train_the_advantage():
     assert advantage.grad is None
 
 
-def test_rmsprop_update_matches_torch():
+def test_rmsprop_step_matches_torch_including_a_lazy_decay():
+    """The one RMSprop of the library (hrl_teach.deep.rmsprop) against torch.optim.RMSprop."""
     torch.manual_seed(0)
     p = torch.randn(5, requires_grad=True)
     opt = torch.optim.RMSprop([p], lr=5e-4)
-    mine, v = p.detach().clone(), torch.zeros(5)
-    for _ in range(3):
-        g = torch.randn(5)
+    mine, v = p.detach().clone().numpy(), np.zeros(5, np.float32)
+    for step in range(6):
+        g = torch.randn(5) if step != 3 else torch.zeros(5)  # step 3: no gradient, v only decays
         p.grad = g.clone()
         opt.step()
-        mine, v = L.rmsprop_update(mine, g, v, 5e-4)
-    torch.testing.assert_close(mine, p.detach(), rtol=1e-6, atol=1e-8)
+        if step == 3:
+            continue
+        decay = lazy_decay(0.99, 1) if step == 4 else 1.0  # step 4 catches up the one decay of step 3
+        rmsprop_step(mine, g.numpy(), v, 5e-4, 0.99, 1e-8, decay)
+    torch.testing.assert_close(torch.from_numpy(mine), p.detach(), rtol=1e-6, atol=1e-8)
+    torch.testing.assert_close(torch.from_numpy(v), opt.state[p]["square_avg"], rtol=1e-6, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- the numba kernel, rule by rule
+def _random_case(seed, n_options=4, n_actions=8):
+    rng = np.random.default_rng(seed)
+    f = np.float32
+    return {
+        "q": rng.normal(size=n_options).astype(f),
+        "q_next": rng.normal(size=n_options).astype(f),
+        "logits": rng.normal(size=n_actions).astype(f),
+        "logit_beta": f(rng.normal()),
+        "option": int(rng.integers(n_options)),
+        "action": int(rng.integers(n_actions)),
+        "reward": f(rng.normal()),
+        "discount": f(0.99 * rng.integers(2)),
+        "beta": f(rng.random()),
+        "xi": float(rng.choice([0.0, 0.01, 0.2])),
+        "alive": f(rng.integers(2)),
+        "epsilon": float(rng.random()),
+        "eta": float(rng.choice([0.0, 0.01])),
+        "temperature": float(rng.choice([1.0, 2.0])),
+        "advantage": float(rng.normal()),
+    }
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_kernel_critic_target_is_oc_losses_option_value_target(seed):
+    c = _random_case(seed)
+    g = K.option_value_target(c["reward"], c["discount"], c["q_next"], c["beta"], c["option"])
+    ref = L.option_value_target(
+        t([c["reward"]]),
+        t([c["discount"]]),
+        torch.from_numpy(c["q_next"])[None],
+        t([c["beta"]]),
+        torch.tensor([c["option"]]),
+    )
+    assert np.float32(g) == ref.numpy()[0]  # the same float32 operations in the same order: equal bits
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_kernel_policy_gradient_is_the_gradient_of_oc_losses_policy_loss(seed):
+    c = _random_case(seed)
+    out = np.zeros(8, np.float32)
+    K.policy_logit_grad(c["logits"], c["action"], c["advantage"], c["eta"], c["temperature"], out)
+    logits = torch.from_numpy(c["logits"]).double()[None].requires_grad_()
+    loss, _ = L.intra_option_policy_loss(
+        logits,
+        torch.tensor([c["action"]]),
+        torch.tensor([c["advantage"]], dtype=torch.float64),
+        c["eta"],
+        c["temperature"],
+    )
+    loss.sum().backward()
+    np.testing.assert_allclose(out, logits.grad.numpy()[0], rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("expected", [False, True], ids=["max", "expected"])
+def test_kernel_termination_gradient_is_the_gradient_of_oc_losses_termination_loss(seed, expected):
+    c = _random_case(seed)
+    v = K._state_value(c["q"], expected, c["epsilon"])
+    dz = K.termination_logit_grad(c["q"], c["logit_beta"], c["option"], c["xi"], c["alive"], v)
+    z = torch.zeros(1, 4)
+    z[0, c["option"]] = float(c["logit_beta"])
+    z.requires_grad_()
+    q = torch.from_numpy(c["q"])[None]
+    v_ref = L.option_state_value(q, "expected" if expected else "max", c["epsilon"])
+    np.testing.assert_allclose(v, v_ref.numpy()[0], rtol=1e-6)
+    beta = torch.sigmoid(z.double()).float()  # as StackedParams.terminations
+    loss = L.termination_loss(beta, q, torch.tensor([c["option"]]), c["xi"], t([c["alive"]]), v_ref)
+    loss.sum().backward()
+    np.testing.assert_allclose(dz, z.grad.numpy()[0, c["option"]], rtol=1e-5, atol=1e-7)
+    assert (z.grad.numpy()[0] != 0).sum() <= 1  # only the running option's logit
+
+
+def test_kernel_critic_gradient_is_the_gradient_of_oc_losses_critic_loss():
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=(5, 4)).astype(np.float32)
+    option, target = rng.integers(4, size=5), rng.normal(size=5)
+    q_t = torch.from_numpy(q)[None].requires_grad_()
+    L.critic_loss(
+        q_t, torch.from_numpy(option)[None], torch.from_numpy(target.astype(np.float32))[None]
+    ).sum().backward()
+    for b in range(5):
+        dq = K.critic_q_grad(q[b, option[b]], target[b], 5)
+        np.testing.assert_allclose(dq, q_t.grad.numpy()[0, b, option[b]], rtol=1e-6)
 
 
 def _random_sparse(rng, k, rows, dim, nnz):

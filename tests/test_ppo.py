@@ -24,7 +24,7 @@ from hrl_teach.deep.ppo_networks import (
 )
 from hrl_teach.envs.continuous import ContinuousMaze
 from hrl_teach.envs.mazes import get_maze
-from hrl_teach.experiments.metrics import PPOStopping, convergence_time
+from hrl_teach.metrics import PPOStopping, convergence_time
 
 
 @pytest.fixture(autouse=True, scope="module")
@@ -249,13 +249,14 @@ def test_an_agent_alone_and_in_a_batch_of_five_agree():
     alone = PPOTrainer(replace(TINY, seed=3))
     others = [replace(TINY, seed=0, clip_range=0.1), replace(TINY, seed=1, gamma=0.9)]
     batch = PPOTrainer([*others, replace(TINY, seed=3), replace(TINY, seed=4), replace(TINY, seed=5, ent_coef=0.1)])
-    r1, r5 = alone.train(max_iterations=4), batch.train(max_iterations=4)
+    r1 = alone.advance(4 * alone.configs[0].n_steps).results()
+    r5 = batch.advance(4 * batch.configs[0].n_steps).results()
     e1 = r1.episodes.drop(columns="agent").reset_index(drop=True)
     e5 = r5.episodes[r5.episodes.agent == 2].drop(columns="agent").reset_index(drop=True)
     assert len(e1) >= 8  # episodes ended, at truncations, inside the rollouts
     pd.testing.assert_frame_equal(e1, e5, check_exact=False, rtol=1e-5)
-    u1 = r1.updates.drop(columns="agent").reset_index(drop=True)
-    u5 = r5.updates[r5.updates.agent == 2].drop(columns="agent").reset_index(drop=True)
+    u1 = r1.extras["updates"].drop(columns="agent").reset_index(drop=True)
+    u5 = r5.extras["updates"][r5.extras["updates"].agent == 2].drop(columns="agent").reset_index(drop=True)
     pd.testing.assert_frame_equal(u1, u5, check_exact=False, rtol=1e-4, atol=1e-6)
     p1, p5 = _params(alone, 0), _params(batch, 2)
     for name in p1:
@@ -266,24 +267,24 @@ def test_an_agent_alone_and_in_a_batch_of_five_agree():
 
 def test_same_seed_same_results_and_agents_in_a_batch_differ():
     a, b = PPOTrainer.from_seeds(TINY, [0, 1]), PPOTrainer.from_seeds(TINY, [0, 1])
-    r_a, r_b = a.train(max_iterations=2), b.train(max_iterations=2)
+    r_a, r_b = a.advance(2 * a.configs[0].n_steps).results(), b.advance(2 * b.configs[0].n_steps).results()
     pd.testing.assert_frame_equal(r_a.episodes, r_b.episodes, check_exact=True)
-    pd.testing.assert_frame_equal(r_a.updates, r_b.updates, check_exact=True)
+    pd.testing.assert_frame_equal(r_a.extras["updates"], r_b.extras["updates"], check_exact=True)
     assert not np.array_equal(a.buffer.actions[0], a.buffer.actions[1])  # two seeds, two different runs
 
 
 def test_checkpoint_and_resume_give_the_same_result(tmp_path):
     straight = PPOTrainer.from_seeds(TINY, [0, 7])
-    r_straight = straight.train(max_iterations=4)
+    r_straight = straight.advance(4 * straight.configs[0].n_steps).results()
     first = PPOTrainer.from_seeds(TINY, [0, 7])
-    first.train(max_iterations=2)
+    first.advance(2 * first.configs[0].n_steps)
     path = first.save(tmp_path / "ppo.pt")
     del first
     resumed = PPOTrainer.load(path)
-    r_resumed = resumed.train(max_iterations=2)
+    r_resumed = resumed.advance(2 * resumed.configs[0].n_steps).results()
     pd.testing.assert_frame_equal(r_straight.episodes, r_resumed.episodes, check_exact=True)
-    pd.testing.assert_frame_equal(r_straight.updates, r_resumed.updates, check_exact=True)
-    pd.testing.assert_frame_equal(r_straight.summary, r_resumed.summary, check_exact=True)
+    pd.testing.assert_frame_equal(r_straight.extras["updates"], r_resumed.extras["updates"], check_exact=True)
+    pd.testing.assert_frame_equal(r_straight.agents, r_resumed.agents, check_exact=True)
     for k in range(2):
         for name, p in _params(straight, k).items():
             assert torch.equal(p, _params(resumed, k)[name])
@@ -292,18 +293,19 @@ def test_checkpoint_and_resume_give_the_same_result(tmp_path):
 def test_stopped_agent_keeps_its_parameters_and_its_records_end_at_the_stop():
     # agent 0 stops at its step cap (after its first episode that reaches 100 steps); agent 1 runs on
     trainer = PPOTrainer([replace(TINY, seed=0, step_cap=100), replace(TINY, seed=1)])
-    trainer.train(max_iterations=2)
+    trainer.advance(2 * trainer.configs[0].n_steps)
     frozen = _params(trainer, 0)
-    result = trainer.train(max_iterations=3)
+    result = trainer.advance(3 * trainer.configs[0].n_steps).results()
     for name, p in _params(trainer, 0).items():
         assert torch.equal(p, frozen[name])
-    s = result.summary.set_index("agent")
+    s = result.agents.set_index("agent")
     assert s.loc[0, "stopped"] and not s.loc[0, "converged"] and s.loc[0, "convergence_steps"] == 100
     assert not s.loc[1, "stopped"] and "step_cap" in s.columns  # the field that differs is listed
     e0 = result.episodes[result.episodes.agent == 0]
     assert e0.total_steps.iloc[-1] == 100 and len(e0) == 4
-    assert result.updates[result.updates.agent == 0].iteration.max() == 2  # no update rows after the stop
-    assert result.updates[result.updates.agent == 1].iteration.max() == 5
+    updates = result.extras["updates"]
+    assert updates[updates.agent == 0].iteration.max() == 2  # no update rows after the stop
+    assert updates[updates.agent == 1].iteration.max() == 5
 
 
 def test_batch_settings_that_must_be_shared_are_refused():
@@ -320,17 +322,18 @@ def test_episode_metrics_are_the_ppo_rule_applied_to_the_episode_lengths():
     # A 15-step horizon: every episode is truncated at 15 < 50 steps, so the PPO rule converges after 20 episodes
     # (which is why the horizon must exceed the rule's threshold for the rule to mean anything).
     trainer = PPOTrainer.from_seeds(replace(TINY, max_episode_steps=15), [2])
-    result = trainer.train(max_iterations=10)
-    assert trainer.done and trainer.iteration == 5  # 20 × 15 = 300 steps: stopped inside the fifth rollout of 64
+    result = trainer.advance(10 * trainer.configs[0].n_steps).results()
+    assert trainer.finished and trainer.iteration == 5  # 20 × 15 = 300 steps: stopped inside the fifth rollout of 64
     e = result.episodes
     assert list(e.episode) == list(range(20)) and (e.length == 15).all() and e.truncated.all()
     np.testing.assert_array_equal(e.total_steps, np.cumsum(e.length))
     np.testing.assert_array_equal(e.best_length, np.minimum.accumulate(e.length))
     assert (e.best_at_step == 15).all()  # the first 15-step episode stays the best
     assert convergence_time(e.length, PPOStopping(step_cap=TINY.step_cap)) == (300, True)
-    s = result.summary.iloc[0]
+    s = result.agents.iloc[0]
     assert s.converged and s.stopped and s.convergence_steps == 300 and s.best_length == 15 and s.episodes == 20
-    assert set(result.updates.columns) >= {"policy_loss", "value_loss", "entropy", "approx_kl", "explained_variance"}
+    updates = result.extras["updates"]
+    assert set(updates.columns) >= {"policy_loss", "value_loss", "entropy", "approx_kl", "explained_variance"}
 
 
 # ---------------------------------------------------------------------------------------------- learning
@@ -346,7 +349,7 @@ def test_ppo_learns_the_large_obstacle_room():
     cfg = PPOConfig(maze="one_room_large_obstacle", hidden=(64, 64), n_steps=512, batch_size=64, learning_rate=1e-3)
     trainer = PPOTrainer(cfg)
     random_policy = evaluate(trainer, 20, epsilon=1.0).length.mean()
-    trainer.train(max_iterations=40)
+    trainer.advance(40 * trainer.configs[0].n_steps)
     learnt = evaluate(trainer, 20).length.mean()
     assert learnt < 0.5 * random_policy, (learnt, random_policy)
 
@@ -362,7 +365,7 @@ def test_sign_flipped_advantages_fail_the_learning_bound():
     cfg = PPOConfig(maze="one_room_large_obstacle", hidden=(64, 64), n_steps=512, batch_size=64, learning_rate=1e-3)
     trainer = PPOTrainer(cfg, losses=ppo.PPOLosses(gae=flipped))
     random_policy = evaluate(trainer, 20, epsilon=1.0).length.mean()
-    trainer.train(max_iterations=20)
+    trainer.advance(20 * trainer.configs[0].n_steps)
     assert evaluate(trainer, 10).length.mean() > 0.5 * random_policy
 
 
@@ -383,8 +386,8 @@ def test_own_loss_functions_are_used_and_equal_ones_train_identically():
 
     library = PPOTrainer.from_seeds(TINY, [0, 1])
     mine = PPOTrainer.from_seeds(TINY, [0, 1], losses=PPOLosses(gae=my_gae, policy=my_policy))
-    library.train(max_iterations=2)
-    mine.train(max_iterations=2)
+    library.advance(2 * library.configs[0].n_steps)
+    mine.advance(2 * mine.configs[0].n_steps)
     assert calls["gae"] == 2  # once per iteration
     assert calls["policy"] == 2 * TINY.n_epochs * (TINY.n_steps // TINY.batch_size)  # once per minibatch
     for a, b in zip(library.net.parameters(), mine.net.parameters(), strict=True):
@@ -394,7 +397,7 @@ def test_own_loss_functions_are_used_and_equal_ones_train_identically():
         return L.gae_advantages(rewards, values, next_values, terminated, truncated, gamma, 0.0)
 
     other = PPOTrainer.from_seeds(TINY, [0, 1], losses=PPOLosses(gae=td_only))
-    other.train(max_iterations=2)
+    other.advance(2 * other.configs[0].n_steps)
     assert not all(torch.equal(a, b) for a, b in zip(library.net.parameters(), other.net.parameters(), strict=True))
     with pytest.raises(TypeError, match="PPOLosses of callables"):
         PPOTrainer(TINY, losses=PPOLosses(gae="not a function"))

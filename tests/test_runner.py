@@ -9,6 +9,7 @@ import pandas as pd
 import pytest
 
 from hrl_teach.deep import PPOConfig, preset
+from hrl_teach.errors import UserError
 from hrl_teach.experiments.runner import train_resumable
 
 OC = [preset(maze="one_room_small_obstacles", seed=s, max_episode_steps=200) for s in (3, 4)]
@@ -75,11 +76,24 @@ def test_a_folder_of_another_job_is_refused(tmp_path):
         train_resumable(PPO[:1], tmp_path, checkpoint_every=100, max_steps=100, progress=False)
 
 
+def test_a_damaged_or_foreign_checkpoint_is_a_one_line_error(tmp_path):
+    train_resumable(OC[:1], tmp_path / "a", checkpoint_every=100, max_steps=100, progress=False)
+    train_resumable(OC[1:], tmp_path / "b", checkpoint_every=100, max_steps=100, progress=False)
+    checkpoint = tmp_path / "a" / "checkpoint.pt"
+    good = checkpoint.read_bytes()
+    checkpoint.write_bytes(good[:1000])  # truncated
+    with pytest.raises(UserError, match="checkpoint.pt is not a readable checkpoint.*--fresh"):
+        train_resumable(OC[:1], tmp_path / "a", checkpoint_every=100, max_steps=200, progress=False)
+    checkpoint.write_bytes((tmp_path / "b" / "checkpoint.pt").read_bytes())  # another job's checkpoint
+    with pytest.raises(UserError, match="other settings than .*job.json; delete it or use --fresh"):
+        train_resumable(OC[:1], tmp_path / "a", checkpoint_every=100, max_steps=200, progress=False)
+
+
 @pytest.mark.parametrize(
     ("kwargs", "error", "message"),
     [
         ({"configs": []}, ValueError, "configs is empty"),
-        ({"configs": [OC[0], PPO[0]]}, TypeError, "OptionCriticConfig or all PPOConfig"),
+        ({"configs": [OC[0], PPO[0]]}, UserError, "OptionCriticConfig or all PPOConfig"),
         ({"checkpoint_every": 0}, ValueError, "checkpoint_every"),
     ],
 )

@@ -5,20 +5,14 @@ maps) are in :mod:`hrl_teach.deep.plots`, kept out of this index so that importi
 does not import matplotlib.
 """
 
-from hrl_teach.deep.networks import OptionCriticNet, StackedParams, StackedRMSprop, parameter_count
-from hrl_teach.deep.option_critic import (
-    FOUR_ROOMS_SUBGOALS,
-    PER_AGENT_FIELDS,
-    PRESETS,
-    OptionCriticConfig,
-    OptionCriticResults,
-    OptionCriticTrainer,
-    preset,
-    train_option_critic,
-)
-from hrl_teach.deep.ppo import PPOConfig, PPOLosses, PPOResult, PPOTrainer, train_ppo
+from hrl_teach.deep.networks import OptionCriticNet, StackedParams, parameter_count
+from hrl_teach.deep.oc_config import FOUR_ROOMS_SUBGOALS, PER_AGENT_FIELDS, PRESETS, OptionCriticConfig, preset
+from hrl_teach.deep.option_critic import OptionCriticTrainer, train_option_critic
+from hrl_teach.deep.ppo import PPOConfig, PPOLosses, PPOTrainer, train_ppo
 from hrl_teach.deep.ppo_networks import MODEL_SIZES
+from hrl_teach.deep.rmsprop import StackedRMSprop
 from hrl_teach.deep.rollout import Rollout, rollout, rollout_params
+from hrl_teach.deep.trainer import Trainer, TrainingResults
 
 __all__ = [
     "FOUR_ROOMS_SUBGOALS",
@@ -27,15 +21,15 @@ __all__ = [
     "PRESETS",
     "OptionCriticConfig",
     "OptionCriticNet",
-    "OptionCriticResults",
     "OptionCriticTrainer",
     "PPOConfig",
     "PPOLosses",
-    "PPOResult",
     "PPOTrainer",
     "Rollout",
     "StackedParams",
     "StackedRMSprop",
+    "Trainer",
+    "TrainingResults",
     "parameter_count",
     "preset",
     "rollout",

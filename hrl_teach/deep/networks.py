@@ -1,4 +1,4 @@
-r"""The Option-Critic network of the paper, for one agent and for K agents at once, and its optimiser.
+r"""The Option-Critic network of the paper, for one agent and for K agents at once.
 
 The network (spec §5, the authors' code)
 ----------------------------------------
@@ -34,8 +34,8 @@ non-zero entries only, ``z = Σ_{i: x_i ≠ 0} x_i · W1[i, :]`` (:class:`Sparse
 hand instead of by autograd: ``z`` enters the autograd graph as a leaf, and after
 ``backward()`` ``∂L/∂W1[i, :] = Σ_rows x_i · ∂L/∂z`` is non-zero only in the rows ``i`` that
 some input touched. RMSprop's running average of an untouched row only decays
-(``v ← αv``, the weight does not move), so :class:`StackedRMSprop` applies that decay
-lazily, ``v ← α^gap v``, the next time the row is touched (:func:`sparse_rmsprop_kernel`).
+(``v ← αv``, the weight does not move), so :class:`~hrl_teach.deep.rmsprop.StackedRMSprop` applies that decay
+lazily, ``v ← α^gap v``, the next time the row is touched (:func:`hrl_teach.deep.rmsprop.rmsprop_touched_rows`).
 Per step this moves a few kilobytes instead of the whole 1024 × 32 matrix of every agent
 (7 MB for 55 agents, several times over: forward passes, gradient, optimiser), and it is
 the reason the batched trainer is fast. Tests check it against the dense ``nn.Module``
@@ -73,12 +73,9 @@ __all__ = [
     "OptionCriticNet",
     "SparseRows",
     "StackedParams",
-    "StackedRMSprop",
     "init_stacked_params",
     "parameter_count",
-    "rmsprop_kernel",
     "sparse_linear",
-    "sparse_rmsprop_kernel",
 ]
 
 #: The robot's 8 compass headings (spec §1).
@@ -412,193 +409,3 @@ def init_stacked_params(
         wb=stack("wb") if termination else None,
         bb=stack("bb") if termination else None,
     ).trainable()
-
-
-@njit(cache=True, error_model="numpy")
-def rmsprop_kernel(param, grad, square_avg, lr, alpha, eps):
-    """In place, for K agents (rows): ``v ← αv + (1−α)g²``, ``p ← p − lr_k · g / (sqrt(v) + ε)``.
-
-    ``param``, ``grad``, ``square_avg`` are ``(K, n)`` float32, ``lr`` is ``(K,)``. One pass
-    over memory, where ``torch.optim.RMSprop`` makes several. jit-compiled by Numba.
-    """
-    a = np.float32(alpha)
-    b = np.float32(1.0 - alpha)
-    e = np.float32(eps)
-    for k in range(param.shape[0]):
-        step = np.float32(lr[k])
-        p = param[k]
-        g = grad[k]
-        v = square_avg[k]
-        for i in range(p.shape[0]):
-            gi = g[i]
-            vi = a * v[i] + b * gi * gi
-            v[i] = vi
-            p[i] = p[i] - step * (gi / (np.sqrt(vi) + e))
-
-
-@njit(cache=True, error_model="numpy")
-def sparse_rmsprop_kernel(idx, val, count, dz, w, square_avg, last, update, lr, alpha, eps, scratch, seen, touched):
-    """RMSprop on the first layer ``w (K, dim, H)`` from its sparse gradient, in place.
-
-    The gradient is ``∂L/∂w[k, i] = Σ_{r, j: idx[k,r,j] = i} val[k,r,j] · dz[k, r]`` (``dz = ∂L/∂z``,
-    ``(K, R, H)``), non-zero only in the touched rows ``i``. A row last updated at update
-    number ``last[k, i]`` has since decayed ``gap = update − last − 1`` times with a zero
-    gradient (``v ← αv``, the weight unmoved), which is applied now as ``v ← α^gap v``; then
-    the ordinary step ``v ← αv + (1−α)g²``, ``w ← w − lr_k g/(√v + ε)``. ``scratch (dim, H)``
-    float32 zeros, ``seen (dim,)`` False and ``touched (dim,)`` int are work arrays, left as
-    found. jit-compiled by Numba.
-    """
-    a = np.float32(alpha)
-    b = np.float32(1.0 - alpha)
-    e = np.float32(eps)
-    h_n = w.shape[2]
-    for k in range(idx.shape[0]):
-        n_touched = 0
-        for r in range(idx.shape[1]):
-            grad_r = dz[k, r]
-            for j in range(count[k, r]):
-                i = idx[k, r, j]
-                if not seen[i]:
-                    seen[i] = True
-                    touched[n_touched] = i
-                    n_touched += 1
-                x = val[k, r, j]
-                row = scratch[i]
-                for h in range(h_n):
-                    row[h] += x * grad_r[h]
-        step = np.float32(lr[k])
-        for t in range(n_touched):
-            i = touched[t]
-            gap = update - last[k, i] - 1
-            decay = np.float32(alpha**gap) if gap > 0 else np.float32(1.0)
-            g_row = scratch[i]
-            v_row = square_avg[k, i]
-            w_row = w[k, i]
-            for h in range(h_n):
-                g = g_row[h]
-                v = a * (decay * v_row[h]) + b * g * g
-                v_row[h] = v
-                w_row[h] = w_row[h] - step * (g / (np.sqrt(v) + e))
-                g_row[h] = 0.0
-            last[k, i] = update
-            seen[i] = False
-
-
-@njit(cache=True, error_model="numpy")
-def rmsprop_many_kernel(params, grads, square_avgs, lr, alpha, eps):
-    """:func:`rmsprop_kernel` over tuples of ``(K, n_t)`` arrays, in one call. jit-compiled by Numba."""
-    for t in range(len(params)):
-        rmsprop_kernel(params[t], grads[t], square_avgs[t], lr, alpha, eps)
-
-
-class StackedRMSprop:
-    r"""RMSprop (PyTorch's defaults: α = 0.99, ε = 1e-8, no momentum) over stacked parameters.
-
-    Why one optimiser over stacked parameters is K independent optimisers
-    ----------------------------------------------------------------------
-    The trainer minimises the *sum* of the agents' losses, ``L = Σ_k L_k(θ_k)``. Agent k's
-    loss depends on its own slice ``θ_k`` only, so ``∂L/∂θ_k = ∂L_k/∂θ_k``: summing does not
-    mix gradients (a *mean* over agents would scale each by 1/K, and a global gradient-norm
-    clip would couple them; neither is done). RMSprop is elementwise: each weight's update
-    ``v ← αv + (1−α)g²``, ``θ ← θ − lr·g/(√v + ε)`` reads only that weight's own gradient
-    and running average. So one RMSprop step over the stacked tensors is, number for
-    number, K separate RMSprop steps. Each agent may even have its own learning rate
-    (``lr`` is a ``(K,)`` array).
-
-    Like ``torch.optim``, a tensor whose ``.grad`` is None after the backward pass is
-    skipped, running average included (in the authors' loop the critic head gets no
-    gradient on steps without a critic update). The first layer ``w1`` is updated by
-    :meth:`step_first_layer` from its sparse gradient, with the decay of untouched rows
-    applied lazily (:func:`sparse_rmsprop_kernel`); a step where it gets no gradient does
-    not count, as a skipped tensor in ``torch.optim``.
-    """
-
-    def __init__(self, params: StackedParams, lr: np.ndarray, alpha: float = 0.99, eps: float = 1e-8):
-        self.params = params
-        k, dim, h1 = params.w1.shape
-        self.lr = np.asarray(lr, dtype=np.float32).reshape(k)
-        self.alpha = float(alpha)
-        self.eps = float(eps)
-        self.square_avg = [torch.zeros_like(t, requires_grad=False) for t in params.autograd_tensors()]
-        self.w1_square_avg = np.zeros((k, dim, h1), dtype=np.float32)
-        self.w1_last = np.zeros((k, dim), dtype=np.int64)
-        """Update number at which each row of ``w1`` was last brought up to date."""
-        self.w1_updates = 0
-        """How many times ``w1`` has received a gradient."""
-        self._p_views = [t.detach().view(k, math.prod(t.shape[1:])).numpy() for t in params.autograd_tensors()]
-        self._v_views = [v.view(k, math.prod(v.shape[1:])).numpy() for v in self.square_avg]
-        self._scratch = np.zeros((dim, h1), dtype=np.float32)
-        self._seen = np.zeros(dim, dtype=np.bool_)
-        self._touched = np.zeros(dim, dtype=np.int64)
-
-    def zero_grad(self) -> None:
-        for t in self.params.autograd_tensors():
-            t.grad = None
-
-    @torch.no_grad()
-    def step(self) -> None:
-        """RMSprop on every autograd tensor that received a gradient (one kernel call for all of them)."""
-        k = self.params.n_agents
-        params, grads, avgs = [], [], []
-        for t, p, v in zip(self.params.autograd_tensors(), self._p_views, self._v_views, strict=True):
-            if t.grad is not None:
-                params.append(p)
-                grads.append(t.grad.reshape(k, -1).contiguous().numpy())
-                avgs.append(v)
-        if params:
-            rmsprop_many_kernel(tuple(params), tuple(grads), tuple(avgs), self.lr, self.alpha, self.eps)
-
-    def step_first_layer(self, x: SparseRows, dz: torch.Tensor) -> None:
-        """RMSprop on ``w1`` from the inputs ``x`` of the first layer and ``dz = ∂L/∂(x W1)``."""
-        self.w1_updates += 1
-        sparse_rmsprop_kernel(
-            x.idx,
-            x.val,
-            x.count,
-            np.ascontiguousarray(dz.detach().numpy()),
-            self.params.w1.detach().numpy(),
-            self.w1_square_avg,
-            self.w1_last,
-            self.w1_updates,
-            self.lr,
-            self.alpha,
-            self.eps,
-            self._scratch,
-            self._seen,
-            self._touched,
-        )
-
-    def dense_w1_square_avg(self) -> np.ndarray:
-        """``w1``'s running averages as a dense optimiser would hold them now (lazy decays applied)."""
-        gap = (self.w1_updates - self.w1_last).astype(np.float64)
-        return (self.w1_square_avg * (self.alpha**gap)[..., None]).astype(np.float32)
-
-    def select(self, keep: np.ndarray, params: StackedParams) -> StackedRMSprop:
-        """The optimiser of the agents ``keep`` only, over their (already selected) ``params``."""
-        new = StackedRMSprop(params, self.lr[keep], self.alpha, self.eps)
-        for mine, old in zip(new.square_avg, self.square_avg, strict=True):
-            mine.copy_(old[torch.as_tensor(keep)])
-        new.w1_square_avg = self.w1_square_avg[keep].copy()
-        new.w1_last = self.w1_last[keep].copy()
-        new.w1_updates = self.w1_updates
-        return new
-
-    def state_dict(self) -> dict:
-        return {
-            "lr": self.lr.copy(),
-            "alpha": self.alpha,
-            "eps": self.eps,
-            "square_avg": [v.clone() for v in self.square_avg],
-            "w1_square_avg": self.w1_square_avg.copy(),
-            "w1_last": self.w1_last.copy(),
-            "w1_updates": self.w1_updates,
-        }
-
-    def load_state_dict(self, state: dict) -> None:
-        self.lr = np.asarray(state["lr"], dtype=np.float32)
-        self.alpha, self.eps = float(state["alpha"]), float(state["eps"])
-        for mine, saved in zip(self.square_avg, state["square_avg"], strict=True):
-            mine.copy_(saved)  # in place: the numpy views stay valid
-        self.w1_square_avg = state["w1_square_avg"].copy()
-        self.w1_last = state["w1_last"].copy()
-        self.w1_updates = int(state["w1_updates"])

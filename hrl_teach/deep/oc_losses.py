@@ -41,7 +41,6 @@ __all__ = [
     "intra_option_policy_loss",
     "option_state_value",
     "option_value_target",
-    "rmsprop_update",
     "termination_loss",
 ]
 
@@ -154,16 +153,3 @@ def intra_option_policy_loss(
     entropy = -(log_probs.exp() * log_probs).sum(dim=-1)
     loss = -_pick(log_probs, a_tm1) * advantage.detach() - entropy_reg * entropy
     return loss, entropy
-
-
-def rmsprop_update(
-    param: torch.Tensor, grad: torch.Tensor, square_avg: torch.Tensor, lr: float, alpha: float = 0.99, eps: float = 1e-8
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """One RMSprop step as a pure function (PyTorch's defaults, no momentum, not centred).
-
-    ``v′ = α v + (1 − α) g²``, ``θ′ = θ − lr · g / (√v′ + ε)``; returns ``(θ′, v′)``. The
-    trainer runs the same formula in place over all agents at once
-    (:class:`hrl_teach.deep.networks.StackedRMSprop`).
-    """
-    v = alpha * square_avg + (1.0 - alpha) * grad * grad
-    return param - lr * grad / (v.sqrt() + eps), v

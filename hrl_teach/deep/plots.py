@@ -1,6 +1,6 @@
 r"""Pictures of what a deep Option-Critic agent learned: termination maps, greedy-option maps, option-coloured paths.
 
-The maps come from :meth:`hrl_teach.deep.OptionCriticTrainer.maps` (also ``results.maps``):
+The maps come from :meth:`hrl_teach.deep.OptionCriticTrainer.maps` (also ``results().arrays``):
 the networks evaluated on a grid of cell centres ``x (nx,)``, ``y (ny,)`` over the maze,
 with ``free (ny, nx)`` marking the cells off the walls. Every function draws on the Axes it
 is given (a new figure when ``None``) under the maze's walls, in metres, and returns what it
@@ -72,7 +72,7 @@ def _extent(maps: dict[str, np.ndarray]) -> tuple[float, float, float, float]:
 def _agent_count(maps: dict[str, np.ndarray], agent: int) -> None:
     for key in ("x", "y", "free", "greedy_option", "termination"):
         if key not in maps:
-            raise ValueError(f"maps has no {key!r}; pass trainer.maps() or results.maps (results(maps=True))")
+            raise ValueError(f"maps has no {key!r}; pass trainer.maps() or trainer.results().arrays")
     n = maps["greedy_option"].shape[0]
     if not 0 <= agent < n:
         raise ValueError(f"agent must lie in [0, {n}), got {agent}")

@@ -93,9 +93,10 @@ were (the batch keeps computing for it, and the results ignore what follows).
 
 API
 ---
-``PPOTrainer(configs).train()`` returns a :class:`PPOResult` with three pandas DataFrames
-(``episodes``, ``updates``, ``summary``); :func:`train_ppo` is the one-line form;
-:meth:`PPOTrainer.save` / :meth:`PPOTrainer.load` checkpoint between iterations;
+``PPOTrainer`` is a :class:`hrl_teach.deep.trainer.Trainer`: ``PPOTrainer(configs).advance().results()``
+gives a :class:`~hrl_teach.deep.trainer.TrainingResults` (``episodes``, ``agents`` and
+``extras["updates"]``, see :meth:`PPOTrainer.results`); :func:`train_ppo` is the one-line form;
+:meth:`PPOTrainer.save` / :meth:`PPOTrainer.load` checkpoint between iterations (no code runs on load);
 :func:`evaluate` runs the current policies in a fresh env.
 """
 
@@ -114,6 +115,7 @@ import pandas as pd
 import torch
 from gymnasium.vector import AutoresetMode
 
+from hrl_teach.deep.checkpoints import config_from_json, read_checkpoint, write_checkpoint
 from hrl_teach.deep.ppo_authors import carried_positions, padded_rows, window_minibatches, window_starts
 from hrl_teach.deep.ppo_losses import (
     approx_kl,
@@ -126,6 +128,7 @@ from hrl_teach.deep.ppo_losses import (
     value_loss,
 )
 from hrl_teach.deep.ppo_networks import INITIALISATIONS, MODEL_SIZES, StackedActorCritic, clip_grad_norm_per_agent_
+from hrl_teach.deep.trainer import TrainingResults
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
 from hrl_teach.envs.mazes import RobotGeometry, get_maze
 from hrl_teach.errors import UserError
@@ -137,7 +140,6 @@ __all__ = [
     "EpsilonSchedule",
     "PPOConfig",
     "PPOLosses",
-    "PPOResult",
     "PPOTrainer",
     "evaluate",
     "explore_or_sample",
@@ -145,7 +147,7 @@ __all__ = [
     "train_ppo",
 ]
 
-_CHECKPOINT_VERSION = 2
+_CHECKPOINT_FORMAT = "hrl_teach.ppo/3"
 
 
 class PPOLosses(NamedTuple):
@@ -565,35 +567,6 @@ def explore_or_sample(probs: np.ndarray, epsilon: np.ndarray, uniforms: np.ndarr
 
 
 @dataclass
-class PPOResult:
-    """What a PPO run measured, as data (spec §8), one row per agent and episode/update.
-
-    ``episodes`` (every training episode until the agent stopped): ``agent``, ``seed``,
-    ``episode`` (0-based), ``length`` (steps), ``return``, ``at_goal``, ``truncated``,
-    ``epsilon`` (ε it was played with), ``total_steps`` (the agent's environment steps when it
-    ended), ``best_length`` and ``best_at_step`` (the shortest episode so far and the total
-    steps when it ended), ``iteration``.
-
-    ``updates`` (one row per agent and PPO update, until the agent stopped): ``iteration``,
-    ``agent``, ``seed``, ``total_steps``, means over the update's minibatches of
-    ``policy_loss``, ``value_loss``, ``entropy``, ``approx_kl``, ``clip_fraction``,
-    ``grad_norm`` (before clipping), and the rollout's ``explained_variance`` of the returns
-    by the critic.
-
-    ``summary`` (one row per agent): ``agent``, ``seed``, ``stopped``, ``converged`` (by the PPO
-    rule, not the step cap), ``convergence_steps`` (total steps when the rule stopped it, spec
-    §8; for an agent still running, its steps so far), ``best_length``, ``best_at_step``,
-    ``episodes``, ``final_epsilon``, and every :data:`AGENT_FIELDS` entry that differs
-    between the agents.
-    """
-
-    episodes: pd.DataFrame
-    updates: pd.DataFrame
-    summary: pd.DataFrame
-    configs: list[PPOConfig]
-
-
-@dataclass
 class _Rollout:
     """One rollout of ``n_steps`` for every agent: NumPy arrays ``(K, T, …)`` (cheap to write step by step).
 
@@ -754,19 +727,28 @@ class PPOTrainer:
         return self._epsilon.copy()
 
     @property
-    def done(self) -> bool:
+    def finished(self) -> bool:
         """True when every agent has stopped (by the PPO rule or its step cap)."""
         return all(self._agent_finished(k) for k in range(self.n_agents))
+
+    @property
+    def steps(self) -> int:
+        """Lockstep environment steps done (every robot steps in every rollout)."""
+        return int(self.agent_steps.max())
 
     def _agent_finished(self, k: int) -> bool:
         cfg = self.configs[k]
         # Without a time limit an episode may never end; stop such an agent at its cap anyway.
         return self.stoppers[k].stopped or self.agent_steps[k] >= cfg.step_cap + (cfg.max_episode_steps or 0)
 
-    def train(self, max_iterations: int | None = None, *, verbose: bool = False) -> PPOResult:
-        """Iterate until every agent has stopped (or ``max_iterations`` more iterations); returns :meth:`result`."""
+    def advance(self, steps: int | None = None, *, verbose: bool = False) -> PPOTrainer:
+        """Iterate until every agent has stopped, or for about ``steps`` more lockstep steps; returns self.
+
+        Rounds up to whole iterations (rollouts of ``n_steps``): ``advance(1)`` runs one.
+        """
+        max_iterations = None if steps is None else max(1, math.ceil(steps / self.configs[0].n_steps))
         done_here = 0
-        while not self.done and (max_iterations is None or done_here < max_iterations):
+        while not self.finished and (max_iterations is None or done_here < max_iterations):
             self.iterate()
             done_here += 1
             if verbose:
@@ -777,7 +759,7 @@ class PPOTrainer:
                     f"running {running}, ε {self.epsilon.tolist()}, best {best}",
                     flush=True,
                 )
-        return self.result()
+        return self
 
     def iterate(self) -> None:
         """One PPO iteration for every agent: rollout, values, GAE, update (the pseudocode's 1–4)."""
@@ -1044,8 +1026,26 @@ class PPOTrainer:
             self._update_rows.append(row)
 
     # ------------------------------------------------------------------ results
-    def result(self) -> PPOResult:
-        """The measurements so far as DataFrames (see :class:`PPOResult`)."""
+    def results(self) -> TrainingResults:
+        """The measurements so far as DataFrames, one row per agent and episode/update (docs/paper_setup.md §8).
+
+        ``episodes`` (every training episode until the agent stopped): ``agent``, ``seed``,
+        ``episode`` (0-based), ``length`` (steps), ``return``, ``at_goal``, ``truncated``,
+        ``epsilon`` (ε it was played with), ``total_steps`` (the agent's environment steps when it
+        ended), ``best_length`` and ``best_at_step`` (the shortest episode so far and the total
+        steps when it ended), ``iteration``.
+
+        ``extras["updates"]`` (one row per agent and PPO update, until the agent stopped):
+        ``iteration``, ``agent``, ``seed``, ``total_steps``, means over the update's minibatches
+        of ``policy_loss``, ``value_loss``, ``entropy``, ``approx_kl``, ``clip_fraction``,
+        ``grad_norm`` (before clipping), and the rollout's ``explained_variance`` of the returns.
+
+        ``agents`` (one row per agent): ``agent``, ``seed``, ``stopped``, ``converged`` (by the PPO
+        rule, not the step cap), ``convergence_steps`` (total steps when the rule stopped it; for
+        an agent still running, its steps so far), ``best_length``, ``best_at_step``,
+        ``episodes``, ``final_epsilon``, and every :data:`AGENT_FIELDS` entry that differs
+        between the agents.
+        """
         episode_columns = [
             "agent",
             "seed",
@@ -1094,14 +1094,12 @@ class PPOTrainer:
                     **{name: getattr(cfg, name) for name in varying},
                 }
             )
-        return PPOResult(episodes=episodes, updates=updates, summary=pd.DataFrame(rows), configs=list(self.configs))
+        return TrainingResults(episodes=episodes, agents=pd.DataFrame(rows), extras={"updates": updates})
 
     # ------------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue exactly: networks, Adam, generators, robots, episodes, rules, records."""
         return {
-            "version": _CHECKPOINT_VERSION,
-            "configs": list(self.configs),
             "net": self.net.state_dict(),
             "optimizer": self.optimizer.state_dict(),
             "rngs": [rng.bit_generator.state for rng in self.rngs],
@@ -1122,23 +1120,27 @@ class PPOTrainer:
         }
 
     def save(self, path: str | Path) -> Path:
-        """Write a checkpoint (between iterations). It is a pickle: load only files you trust."""
-        path = Path(path)
-        torch.save(self.state_dict(), path)
-        return path
+        """Write a checkpoint (between iterations): tensors and plain values, the configs as JSON (no pickle)."""
+        return write_checkpoint(path, _CHECKPOINT_FORMAT, list(self.configs), self.state_dict())
 
     @classmethod
     def load(cls, path: str | Path, *, losses: PPOLosses | None = None) -> PPOTrainer:
-        """A trainer restored from :meth:`save`; continuing it gives the results the original would have."""
-        state = torch.load(Path(path), weights_only=False)
-        if state.get("version") != _CHECKPOINT_VERSION:
-            raise ValueError(f"{path} is not a PPO checkpoint of version {_CHECKPOINT_VERSION}")
-        trainer = cls(state["configs"], losses=losses)
-        trainer.net.load_state_dict(state["net"])
-        trainer.optimizer.load_state_dict(state["optimizer"])
-        for rng, rng_state in zip(trainer.rngs, state["rngs"], strict=True):
-            rng.bit_generator.state = rng_state
-        trainer.env.set_state(state["env"])
+        """A trainer restored from :meth:`save`; continuing it gives the results the original would have.
+
+        Loading runs no code (``torch.load(weights_only=True)``); a damaged file, one of another
+        format, or configs this version refuses raise :class:`~hrl_teach.errors.UserError`.
+        """
+        saved, state = read_checkpoint(path, _CHECKPOINT_FORMAT, classes=(EpsilonSchedule, PPOStopping))
+        try:
+            trainer = cls([config_from_json(PPOConfig, c) for c in saved], losses=losses)
+            trainer.net.load_state_dict(state["net"])
+            trainer.optimizer.load_state_dict(state["optimizer"])
+            for rng, rng_state in zip(trainer.rngs, state["rngs"], strict=True):
+                rng.bit_generator.state = rng_state
+            trainer.env.set_state(state["env"])
+        except (KeyError, TypeError, ValueError, RuntimeError) as error:
+            reason = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise UserError(f"{path} does not fit this PPO trainer ({reason}); delete it to start over") from None
         trainer.obs = state["obs"]
         trainer.iteration = state["iteration"]
         trainer.agent_steps = state["agent_steps"]
@@ -1151,14 +1153,16 @@ class PPOTrainer:
         return trainer
 
 
-def train_ppo(config: PPOConfig | None = None, seeds: Sequence[int] | None = None, **kwargs: Any) -> PPOResult:
-    """Train one agent per seed (default: ``config.seed`` alone), batched, until all stop; the :class:`PPOResult`.
+def train_ppo(
+    config: PPOConfig | None = None, seeds: Sequence[int] | None = None, max_steps: int | None = None, **kwargs: Any
+) -> TrainingResults:
+    """One agent per seed (default: ``config.seed`` alone), batched, until all stop (or ``max_steps``); the results.
 
-    ``kwargs`` go to :meth:`PPOTrainer.train` (``max_iterations``, ``verbose``).
+    ``kwargs`` go to :meth:`PPOTrainer.advance` (``verbose``).
     """
     config = PPOConfig() if config is None else config
     trainer = PPOTrainer.from_seeds(config, [config.seed] if seeds is None else seeds)
-    return trainer.train(**kwargs)
+    return trainer.advance(max_steps, **kwargs).results()
 
 
 def evaluate(

@@ -105,6 +105,7 @@ class PoseObserver:
         n_side = maze.place_cells_per_side if place_cells_per_side is None else int(place_cells_per_side)
         x_min, x_max, y_min, y_max = maze.arena
         self.walls = maze.segments
+        self.arena = maze.arena
         self.dim = int(env.single_observation_space.shape[0])
         self.sensors = kernels.Sensors(
             pc_xs=np.linspace(x_min, x_max, n_side),

@@ -23,11 +23,9 @@ learning::
     until terminated or truncated
 
 The network is evaluated with the trainer's public pieces (:class:`~hrl_teach.deep.networks.StackedParams`,
-its input floor, its softmax temperature); the termination variants follow the trainer:
-``learned`` reads the β head, ``every_step`` ends every option after one step, and
-``handset`` ends option ω where the cosine similarity of the place cells at s′ to the
-option's target vector exceeds ``handset_threshold`` (options then chosen by room when
-``handset_option_choice="room"``).
+its input floor, its softmax temperature) and the trainer's termination variant
+(:mod:`hrl_teach.deep.oc_terminations`: the β head, β ≡ 1, or the hand-set rule, whose
+options are then chosen by room when ``handset_option_choice="room"``).
 
 :class:`Rollout` holds the episode step by step: ``positions[t]`` is where the robot was
 before step ``t`` (``positions[-1]`` where it ended), ``options[t]`` the option that chose
@@ -44,10 +42,12 @@ import numpy as np
 import torch
 
 from hrl_teach.deep.networks import SparseRows, StackedParams
-from hrl_teach.deep.option_critic import OptionCriticConfig, OptionCriticTrainer, handset_targets, quadrant_room
+from hrl_teach.deep.oc_config import OptionCriticConfig
+from hrl_teach.deep.oc_terminations import make_termination
+from hrl_teach.deep.option_critic import OptionCriticTrainer
 from hrl_teach.deep.replay import PoseObserver
 from hrl_teach.envs.continuous import ContinuousMaze, ContinuousMazeVectorEnv
-from hrl_teach.experiments.metrics import option_durations
+from hrl_teach.metrics import option_durations
 
 __all__ = ["ACTION_MODES", "TERMINATION_MODES", "Rollout", "rollout", "rollout_params"]
 
@@ -130,7 +130,7 @@ class Rollout:
         """Durations of the completed options, as the trainer's ``mean_option_length`` counts them.
 
         The option still running when the episode ends is not among them (see
-        :func:`~hrl_teach.experiments.metrics.option_durations`); :attr:`option_runs` counts it.
+        :func:`~hrl_teach.metrics.option_durations`); :attr:`option_runs` counts it.
         """
         return option_durations(self.options, self.terminations)
 
@@ -218,9 +218,17 @@ def rollout_params(
     n_options = int(params.wq.shape[2])
     if n_options != config.n_options:
         raise ValueError(f"the network has {n_options} options, the config {config.n_options}")
-    learned = config.termination == "learned"
-    if learned and params.wb is None:
-        raise ValueError("termination='learned' needs a network with a termination head (params.wb is None)")
+    observer = PoseObserver(
+        ContinuousMazeVectorEnv(
+            1, config.maze, observation=config.observation, place_cell_radius=config.place_cell_radius
+        ),
+        config.place_cell_radius,
+    )
+    variant = make_termination(config, observer)
+    if variant.has_head and params.wb is None:
+        raise ValueError(
+            f"termination={config.termination!r} needs a network with a termination head (params.wb is None)"
+        )
     horizon = config.max_episode_steps if max_steps is None else int(max_steps)
     if horizon < 1:
         raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
@@ -239,46 +247,24 @@ def rollout_params(
         reset_options["heading"] = heading
     obs, info = env.reset(options=reset_options or None)
 
-    handset_cos = None
-    if config.termination == "handset":
-        observer = PoseObserver(
-            ContinuousMazeVectorEnv(
-                1, config.maze, observation=config.observation, place_cell_radius=config.place_cell_radius
-            ),
-            config.place_cell_radius,
-        )
-        targets = handset_targets(observer, config.subgoals)
-        cells = env.obs_slices["place_cells"]
-        target_norms = np.linalg.norm(targets, axis=1)
-
-        def handset_cos(o: np.ndarray) -> np.ndarray:
-            pc = o[cells].astype(np.float64)
-            pc = np.where(np.abs(pc) >= config.input_floor, pc, 0.0)  # the network's input floor, as the trainer
-            return (targets @ pc) / np.maximum(np.linalg.norm(pc) * target_norms, 1e-300)
-
     def evaluate(o: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Q_Ω(s, ·), β(s, ·) and π(·|s, ·) ``(n_options, A)`` at observation ``o``."""
+        """Q_Ω(s, ·), β(s, ·) (by the termination variant) and π(·|s, ·) ``(n_options, A)`` at observation ``o``."""
         x = SparseRows.from_dense(o[None, None], config.input_floor)
         with torch.no_grad():
             phi = params.features(x)
             q = params.option_values(phi)[0, 0].numpy().astype(np.float64)
             logits = params.all_option_logits(phi)[0, 0].double() / config.temperature
             probs = torch.softmax(logits, dim=-1).numpy()
-            if learned:
-                beta = params.terminations(phi)[0, 0].numpy().astype(np.float64)
-            elif config.termination == "every_step":
-                beta = np.ones(n_options)
-            else:
-                beta = (handset_cos(o) > config.handset_threshold).astype(np.float64)
+            head = params.terminations(phi).numpy() if variant.has_head else None
+            beta = variant.beta(x, head)[0, 0].astype(np.float64)
         return q, beta, probs
 
     rng = np.random.default_rng(seed)
-    by_room = config.termination == "handset" and config.handset_option_choice == "room"
-    arena = env.maze.arena
 
     def choose(q: np.ndarray, position: np.ndarray) -> int:
-        if by_room:
-            return int(quadrant_room(position, arena))
+        by_rule = variant.room_options(position)
+        if by_rule is not None:
+            return int(by_rule)
         if epsilon > 0.0 and rng.random() < epsilon:
             return int(rng.integers(n_options))
         return int(np.argmax(q))

@@ -154,7 +154,7 @@ def _with_agent_settings(episodes: pd.DataFrame, agents: pd.DataFrame) -> pd.Dat
     episodes = episodes.copy()
     if "steps" not in episodes.columns and "total_steps" in episodes.columns:
         episodes["steps"] = episodes["total_steps"]
-    settings = [c for c in ("seed", "termination_reg") if c in agents.columns and c not in episodes.columns]
+    settings = [c for c in ("seed", "xi") if c in agents.columns and c not in episodes.columns]
     if settings:
         episodes = episodes.merge(agents[["agent", *settings]], on="agent", how="left", validate="many_to_one")
     return episodes

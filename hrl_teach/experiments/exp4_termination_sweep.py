@@ -68,7 +68,7 @@ _PANELS = (_METRICS[1], _METRICS[0], _METRICS[2])
 def conditions(scale: Scale) -> list[Condition]:
     """One batch: every ξ of ``scale.xis`` × every seed, learned terminations, four rooms."""
     configs = [
-        preset("paper", maze=MAZE, seed=s, step_cap=scale.step_cap, termination_reg=xi)
+        preset("paper", maze=MAZE, seed=s, step_cap=scale.step_cap, xi=xi)
         for xi in scale.xis
         for s in scale.seeds
     ]
@@ -78,7 +78,7 @@ def conditions(scale: Scale) -> list[Condition]:
 def claims(agents: pd.DataFrame) -> pd.DataFrame:
     """One-way ANOVA across ξ on convergence time, average option length and shortest path."""
     rows = [
-        one_way_anova(agents[column], agents["termination_reg"], claim=claim, metric=metric, paper_p=PAPER_P[key])
+        one_way_anova(agents[column], agents["xi"], claim=claim, metric=metric, paper_p=PAPER_P[key])
         for column, key, claim, metric in _METRICS
     ]
     if "converged" in agents.columns:
@@ -90,7 +90,7 @@ def paper_table(agents: pd.DataFrame) -> pd.DataFrame:
     """Per ξ: our means beside the paper's (convergence time, option length, shortest path)."""
     paper = PAPER.set_index(PAPER["xi"].round(2))
     rows = []
-    for xi, mine in agents.groupby("termination_reg", sort=True):
+    for xi, mine in agents.groupby("xi", sort=True):
         key = round(float(xi), 2)
         row = {"xi": float(xi), "seeds": len(mine), "converged": int(mine["converged"].sum())}
         for column, name, _, _ in _METRICS:

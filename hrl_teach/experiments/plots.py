@@ -47,9 +47,9 @@ def plot_learning_curves(
     Agents sharing a ``label`` value (say the five seeds of one ξ) are drawn in one colour
     with one legend entry, each still its own line.
 
-    ``episodes``: ``OptionCriticResults.episodes`` or ``PPOResult.episodes`` (or the
+    ``episodes``: ``TrainingResults.episodes`` (either trainer) (or the
     ``episodes.csv`` of a run folder). ``label``: the column naming the lines (``agent``,
-    ``seed``, or any column merged in, such as ``termination_reg``; string values are used
+    ``seed``, or any column merged in, such as ``xi``; string values are used
     as they are). ``threshold``: a dashed line at
     the convergence rule's path length (None: none). The y axis is logarithmic: lengths
     fall from the 1000-step time limit to a few tens.
@@ -120,7 +120,7 @@ def _spread(n: int, width: float) -> np.ndarray:
 
 
 def _group_name(key: Any, by: Sequence[str]) -> str:
-    """A tick label: string values as they are, numbers after their column's name (``termination_reg 0.05``)."""
+    """A tick label: string values as they are, numbers after their column's name (``xi 0.05``)."""
     parts = key if isinstance(key, tuple) else (key,)
     words = []
     for name, part in zip(by, parts, strict=True):
@@ -223,7 +223,7 @@ def plot_xi_sweep(
 ) -> Axes:
     """A metric against the termination regulariser ξ: ours (mean ± CI per ξ, seeds as dots) beside the paper's.
 
-    ``agents``: experiment 4's ``result.agents`` (``termination_reg`` is ξ; any agents table
+    ``agents``: experiment 4's ``result.agents`` (``xi`` is ξ; any agents table
     with that column works). ``column``: our metric (``mean_option_length``,
     ``convergence_steps``, ``best_length``); non-finite values are dropped. ``paper``: the
     paper's table with a column ``xi`` and ``paper_column`` (experiment 4's ``PAPER``: its
@@ -235,7 +235,7 @@ def plot_xi_sweep(
 
     from hrl_teach.stats import mean_ci
 
-    _check_columns(agents, ["termination_reg", column])
+    _check_columns(agents, ["xi", column])
     if paper is not None:
         _check_columns(paper, ["xi", paper_column], what="paper")
     if not len(agents):
@@ -243,7 +243,7 @@ def plot_xi_sweep(
     if ax is None:
         _, ax = plt.subplots(figsize=(7.0, 4.0))
     xis, means, lows, highs = [], [], [], []
-    for xi, group in agents.groupby("termination_reg", sort=True):
+    for xi, group in agents.groupby("xi", sort=True):
         values = _finite(group[column])
         mean, low, high = mean_ci(values, confidence) if values.size else (np.nan, np.nan, np.nan)
         xis.append(float(xi))

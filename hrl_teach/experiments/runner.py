@@ -18,10 +18,9 @@ another job is refused rather than overwritten.
 
 from __future__ import annotations
 
+import inspect
 import json
-import math
-import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -29,12 +28,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from hrl_teach.deep.option_critic import OptionCriticConfig, OptionCriticTrainer
+from hrl_teach.deep.oc_config import OptionCriticConfig
+from hrl_teach.deep.option_critic import OptionCriticTrainer
 from hrl_teach.deep.ppo import PPOConfig, PPOTrainer
+from hrl_teach.deep.trainer import Trainer
+from hrl_teach.errors import UserError
+from hrl_teach.experiments import store
 
 __all__ = ["RunOutput", "train_resumable"]
 
-_KINDS = {"option_critic": (OptionCriticConfig, OptionCriticTrainer), "ppo": (PPOConfig, PPOTrainer)}
+#: Which trainer trains which config type, and the job's name in ``job.json``.
+_KINDS: dict[str, tuple[type, type[Trainer]]] = {
+    "option_critic": (OptionCriticConfig, OptionCriticTrainer),
+    "ppo": (PPOConfig, PPOTrainer),
+}
 
 
 @dataclass
@@ -57,7 +64,7 @@ def _kind_of(configs: Sequence[Any]) -> str:
     for kind, (config_type, _) in _KINDS.items():
         if all(isinstance(c, config_type) for c in configs):
             return kind
-    raise TypeError(
+    raise UserError(
         f"configs must all be OptionCriticConfig or all PPOConfig, got {sorted({type(c).__name__ for c in configs})}"
     )
 
@@ -66,41 +73,42 @@ def _job_description(kind: str, configs: Sequence[Any]) -> dict[str, Any]:
     return json.loads(json.dumps({"kind": kind, "configs": [asdict(c) for c in configs]}, default=str))
 
 
-def _atomic_save(trainer: Any, path: Path) -> None:
-    """Write the checkpoint next to ``path`` and rename it over: an interruption never leaves half a file."""
-    partial = path.with_name(path.name + ".partial")
-    trainer.save(partial)
-    os.replace(partial, path)
+def _atomic_save(trainer: Trainer, path: Path) -> None:
+    """Write the checkpoint under a name unique to this process and rename it over: never half a file, never shared."""
+    store.atomic_write(path, trainer.save)
 
 
-def _steps_done(trainer: Any) -> int:
-    return int(trainer.steps) if isinstance(trainer, OptionCriticTrainer) else int(trainer.agent_steps.max())
+def _episodes_so_far(trainer: Trainer) -> pd.DataFrame:
+    """The trainer's episode table (without Option-Critic's maps, which only the final results need)."""
+    if "maps" in inspect.signature(trainer.results).parameters:
+        return trainer.results(maps=False).episodes
+    return trainer.results().episodes
 
 
-def _finished(trainer: Any) -> bool:
-    return not len(trainer.slot_agent) if isinstance(trainer, OptionCriticTrainer) else bool(trainer.done)
+def _resume(trainer_type: type[Trainer], checkpoint: Path, job: dict[str, Any], job_file: Path) -> Trainer:
+    """The trainer of ``checkpoint``, refused (UserError) unless its configs are the job's."""
+    trainer = trainer_type.load(checkpoint)
+    if _job_description(job["kind"], trainer.configs) != job:
+        raise UserError(f"{checkpoint} was saved with other settings than {job_file}; delete it or use --fresh")
+    return trainer
 
 
-def _advance(trainer: Any, steps: int) -> None:
-    """About ``steps`` more lockstep steps (PPO: whole iterations of ``n_steps`` each)."""
-    if isinstance(trainer, OptionCriticTrainer):
-        trainer.train(max_steps=steps)
-    else:
-        trainer.train(max_iterations=max(1, math.ceil(steps / trainer.configs[0].n_steps)))
+def _write_results(trainer: Trainer, out_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """episodes.csv, agents.csv, one CSV per extra table (PPO: updates.csv) and the arrays (OC: maps.npz)."""
+    res = trainer.results()
+    episodes = res.episodes.sort_values("agent", kind="stable", ignore_index=True)  # whatever the batch: by agent
+    store.write_csv(out_dir / "episodes.csv", episodes)
+    store.write_csv(out_dir / "agents.csv", res.agents)
+    for name, table in res.extras.items():
+        store.write_csv(out_dir / f"{name}.csv", table)
+    if res.arrays:
 
+        def write_arrays(path: Path) -> None:
+            with open(path, "wb") as handle:
+                np.savez_compressed(handle, **res.arrays)
 
-def _write_results(trainer: Any, out_dir: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
-    if isinstance(trainer, OptionCriticTrainer):
-        res = trainer.results(maps=True)
-        episodes, agents = res.episodes, res.agents
-        np.savez_compressed(out_dir / "maps.npz", **res.maps)
-    else:
-        res = trainer.result()
-        episodes, agents = res.episodes, res.summary
-        res.updates.to_csv(out_dir / "updates.csv", index=False)
-    episodes.to_csv(out_dir / "episodes.csv", index=False)
-    agents.to_csv(out_dir / "agents.csv", index=False)
-    return episodes, agents
+        store.atomic_write(out_dir / "maps.npz", write_arrays)
+    return episodes, res.agents
 
 
 def train_resumable(
@@ -110,6 +118,7 @@ def train_resumable(
     checkpoint_every: int = 50_000,
     max_steps: int | None = None,
     progress: bool = True,
+    on_progress: Callable[[int, bool], None] | None = None,
 ) -> RunOutput:
     """Train ``configs`` (one batch, in lockstep) into ``out_dir``, resuming from its checkpoint if there is one.
 
@@ -122,17 +131,36 @@ def train_resumable(
             done before a resume); ``None``: until every agent has stopped. An unfinished run
             keeps its checkpoint, so calling again goes on.
         progress: a tqdm bar over lockstep steps.
+        on_progress: called as ``on_progress(steps, finished)`` after every checkpoint.
 
-    The result files are written when the call returns, finished or not.
+    The folder is held exclusively while the call trains (:func:`hrl_teach.experiments.store.claim`:
+    a second process is refused with :class:`~hrl_teach.experiments.store.FolderClaimed`), and a
+    folder that cannot be written is refused before any training. New episodes are appended to
+    ``episodes.csv`` after every checkpoint; the result files are rewritten whole (atomically)
+    when the call returns, finished or not.
     """
     configs = list(configs)
     if not configs:
-        raise ValueError("configs is empty: give at least one agent's config")
+        raise UserError("configs is empty: give at least one agent's config")
     if isinstance(checkpoint_every, bool) or not isinstance(checkpoint_every, int) or checkpoint_every < 1:
-        raise ValueError(f"checkpoint_every must be a positive number of steps, got {checkpoint_every!r}")
+        raise UserError(f"checkpoint_every must be a positive number of steps, got {checkpoint_every!r}")
     kind = _kind_of(configs)
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = store.check_writable(out_dir)
+    with store.claim(out_dir):
+        store.remove_temporaries(out_dir)  # what writers killed mid-write left
+        return _train_claimed(configs, kind, out_dir, checkpoint_every, max_steps, progress, on_progress)
+
+
+def _train_claimed(
+    configs: list[Any],
+    kind: str,
+    out_dir: Path,
+    checkpoint_every: int,
+    max_steps: int | None,
+    progress: bool,
+    on_progress: Callable[[int, bool], None] | None,
+) -> RunOutput:
+    """:func:`train_resumable` in a folder this process holds."""
     job_file, checkpoint = out_dir / "job.json", out_dir / "checkpoint.pt"
     job = _job_description(kind, configs)
     if job_file.exists():
@@ -143,24 +171,34 @@ def train_resumable(
                 "other settings); choose a new folder, or delete this one to start over"
             )
     else:
-        job_file.write_text(json.dumps(job, indent=1), encoding="utf-8")
+        store.atomic_write_text(job_file, json.dumps(job, indent=1))
 
     trainer_type = _KINDS[kind][1]
-    trainer = trainer_type.load(checkpoint) if checkpoint.exists() else trainer_type(configs)
-    start = _steps_done(trainer)
+    trainer = _resume(trainer_type, checkpoint, job, job_file) if checkpoint.exists() else trainer_type(configs)
+    start = trainer.steps
+    store.record_environment(out_dir, step=start)
+    episodes_file = out_dir / "episodes.csv"
+    so_far = _episodes_so_far(trainer)  # the curves up to the checkpoint (a killed run may have written more)
+    store.write_csv(episodes_file, so_far)
+    written = len(so_far)
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=max_steps, initial=start, unit="step", desc=f"{kind} ×{len(configs)}")
     try:
-        while not _finished(trainer) and (max_steps is None or _steps_done(trainer) < max_steps):
-            chunk = checkpoint_every if max_steps is None else min(checkpoint_every, max_steps - _steps_done(trainer))
-            before = _steps_done(trainer)
-            _advance(trainer, chunk)
+        while not trainer.finished and (max_steps is None or trainer.steps < max_steps):
+            chunk = checkpoint_every if max_steps is None else min(checkpoint_every, max_steps - trainer.steps)
+            before = trainer.steps
+            trainer.advance(chunk)
             _atomic_save(trainer, checkpoint)
+            so_far = _episodes_so_far(trainer)
+            store.append_csv(episodes_file, so_far.iloc[written:])
+            written = len(so_far)
+            if on_progress is not None:
+                on_progress(trainer.steps, trainer.finished)
             if bar is not None:
-                bar.update(_steps_done(trainer) - before)
+                bar.update(trainer.steps - before)
     finally:
         if bar is not None:
             bar.close()
@@ -171,6 +209,6 @@ def train_resumable(
         episodes=episodes,
         agents=agents,
         resumed_from_step=start,
-        steps=_steps_done(trainer),
-        finished=_finished(trainer),
+        steps=trainer.steps,
+        finished=trainer.finished,
     )

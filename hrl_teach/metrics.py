@@ -1,4 +1,4 @@
-"""The paper's metrics and stopping rules (spec §8), measured on training episodes.
+"""The paper's metrics and stopping rules (docs/paper_setup.md §8), measured on training episodes.
 
 * **Path length**: the number of steps of an episode; the paper reports the shortest path
   found during training.

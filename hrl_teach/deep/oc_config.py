@@ -1,0 +1,222 @@
+r"""Deep Option-Critic's settings: one :class:`OptionCriticConfig` per agent, the presets, and what a batch may vary.
+
+Defaults are the paper's table (docs/paper_setup.md §5). The authors' agent deviates from
+Bacon et al. (2017) in three places, each a switch (docs/paper_setup.md §10):
+
+=========================  ==================  =====================================================
+switch                     default (authors)   alternative (Bacon et al. 2017)
+=========================  ==================  =====================================================
+``termination_state``      ``"s"``: β and the  ``"s_next"``: at the next state s′, as in the
+                           advantage at the    termination-gradient theorem
+                           state s of the
+                           action
+``option_value``           ``"max"``:          ``"expected"``: V_Ω(s) = Σ_ω π_Ω(ω|s) Q_Ω(s, ω)
+                           V_Ω(s) = max_ω Q    under the ε-greedy policy over options
+``policy_baseline``        ``True``: the       ``False``: Q_U(s, ω, a) itself (estimated by g),
+                           policy gradient     Algorithm 1 of the paper
+                           uses g − Q_Ω(s, ω)
+=========================  ==================  =====================================================
+
+The termination variants (``termination=``, docs/paper_setup.md §6) are the objects of
+:mod:`hrl_teach.deep.oc_terminations`. Agents of one lockstep batch share everything but
+:data:`PER_AGENT_FIELDS` (:func:`check_batch`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from hrl_teach.envs.mazes import get_maze
+from hrl_teach.errors import UserError
+
+__all__ = [
+    "FOUR_ROOMS_SUBGOALS",
+    "PER_AGENT_FIELDS",
+    "PRESETS",
+    "TERMINATIONS",
+    "OptionCriticConfig",
+    "check_batch",
+    "preset",
+]
+
+TERMINATIONS = ("learned", "every_step", "handset")
+"""The termination variants (docs/paper_setup.md §6), see :mod:`hrl_teach.deep.oc_terminations`."""
+
+#: Hand-set sub-goals of four rooms (docs/paper_setup.md §6): per option, the points whose place cells are summed.
+FOUR_ROOMS_SUBGOALS: tuple[tuple[tuple[float, float], ...], ...] = (
+    ((0.5, -2.5), (-2.5, 0.5)),
+    ((2.5, 0.5),),
+    ((0.5, 2.5),),
+    ((4.0, 4.0),),
+)
+
+
+@dataclass(frozen=True)
+class OptionCriticConfig:
+    """One Option-Critic agent: environment, network, learning rule, variant, stopping, seed.
+
+    Defaults are the preset ``paper`` (docs/paper_setup.md §5, the paper's hyperparameter table).
+    """
+
+    # ----------------------------------------------------------------- environment (docs/paper_setup.md §1–4)
+    maze: str = "four_rooms"
+    """Maze name (``four_rooms``, ``one_room_large_obstacle``, ``one_room_small_obstacles``, ...)."""
+    reward: str = "paper"
+    """Reward preset: ``paper`` (+10 at the goal, time limit = truncation) or ``fairis`` (the code's)."""
+    observation: str = "place_cells"
+    """What the network sees: ``place_cells`` (the paper), ``xy``, ``lidar`` or ``+``-combinations."""
+    place_cell_radius: float = 0.4
+    """Place-cell radius r in metres (docs/paper_setup.md §3)."""
+    max_episode_steps: int = 1000
+    """Horizon of an episode."""
+    # ----------------------------------------------------------------- network (docs/paper_setup.md §5)
+    n_options: int = 4
+    """Number of options."""
+    hidden: tuple[int, int] = (32, 64)
+    """Widths of the two shared layers."""
+    temperature: float = 1.0
+    """Softmax temperature T of the intra-option policies."""
+    input_floor: float = 1e-20
+    """Network inputs of magnitude below this are set to 0 (0 disables); see "Input floor" in the module docstring."""
+    backend: str = "numba"
+    """``numba``: the update differentiated by hand in one jitted call (:mod:`hrl_teach.deep.oc_numba`, fast);
+    ``torch``: the losses of :mod:`hrl_teach.deep.oc_losses` through autograd (the reference). Same numbers."""
+    # ----------------------------------------------------------------- learning (docs/paper_setup.md §5)
+    learning_rate: float = 5e-4
+    """RMSprop learning rate."""
+    rmsprop_alpha: float = 0.99
+    """RMSprop smoothing constant (PyTorch's default, as in the authors' code)."""
+    rmsprop_eps: float = 1e-8
+    """RMSprop ε (PyTorch's default)."""
+    gamma: float = 0.99
+    """Discount factor γ."""
+    xi: float = 0.01
+    """Termination regulariser ξ ≥ 0: larger ξ, longer options."""
+    entropy_reg: float = 0.01
+    """Entropy bonus η of the intra-option policies."""
+    batch_size: int = 32
+    """Critic minibatch."""
+    replay_capacity: int = 10_000
+    """Replay buffer size ("max history")."""
+    update_frequency: int = 4
+    """A critic update every this many steps (the actor learns every step)."""
+    freeze_interval: int = 200
+    """Hard copy of the online net into the target net every this many steps."""
+    epsilon_start: float = 1.0
+    """ε of the policy over options at step 0."""
+    epsilon_min: float = 0.0
+    """ε approaches this (the paper: "decays to zero")."""
+    epsilon_decay: float = 50_000.0
+    """ε = ε_min + (ε_start − ε_min)·exp(−n / epsilon_decay)."""
+    # ----------------------------------------------------------------- variants (docs/paper_setup.md §6) and deviations
+    termination: str = "learned"
+    """``learned`` (β head), ``every_step`` (critic-created sub-goals, β ≡ 1) or ``handset`` (§6)."""
+    termination_state: str = "s"
+    """Where the termination loss evaluates β and the advantage: ``s`` (authors) or ``s_next`` (Bacon et al.)."""
+    option_value: str = "max"
+    """V_Ω in the termination advantage: ``max`` (authors) or ``expected`` under ε-greedy (Bacon et al.)."""
+    policy_baseline: bool = True
+    """Policy gradient with advantage g − Q_Ω(s, ω) (authors) or g alone (False, Bacon et al.'s Algorithm 1)."""
+    handset_threshold: float = 0.3
+    """Hand-set termination: the option ends when cos(place cells at s′, target) exceeds this."""
+    handset_option_choice: str = "room"
+    """Hand-set variant: next option by room (``room``, the paper's text) or ``epsilon_greedy`` (the code)."""
+    handset_subgoals: tuple[tuple[tuple[float, float], ...], ...] | None = None
+    """Per option, the points of its target vector; None: :data:`FOUR_ROOMS_SUBGOALS` (four rooms only)."""
+    # ----------------------------------------------------------------- stopping (docs/paper_setup.md §8) and seed
+    step_cap: int = 500_000
+    """Stop an agent after this many of its environment steps (at the end of that episode)."""
+    stop_threshold: int = 50
+    """The authors' rule: a path counts once shorter than this many steps ..."""
+    stop_patience: int = 21
+    """... and training stops after this many episodes that neither improve it nor exceed the threshold."""
+    seed: int = 0
+    """The agent's seed: its initial weights and every random draw it makes derive from it alone."""
+
+    def __post_init__(self) -> None:
+        checks = {
+            "termination": (self.termination, TERMINATIONS),
+            "termination_state": (self.termination_state, ("s", "s_next")),
+            "option_value": (self.option_value, ("max", "expected")),
+            "handset_option_choice": (self.handset_option_choice, ("room", "epsilon_greedy")),
+            "backend": (self.backend, ("numba", "torch")),
+        }
+        for name, (value, allowed) in checks.items():
+            if value not in allowed:
+                raise UserError(f"{name} must be one of {allowed}, got {value!r}")
+        if isinstance(self.maze, str):
+            get_maze(self.maze)  # an unknown name raises MazeError (a ValueError) listing the mazes
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise UserError(f"seed must be an integer ≥ 0, got {self.seed!r}")
+        if isinstance(self.xi, bool) or not (isinstance(self.xi, (int, float)) and self.xi >= 0):
+            raise UserError(f"xi (the termination regulariser ξ) must be a number ≥ 0, got {self.xi!r}")
+        for name in ("n_options", "batch_size", "replay_capacity", "update_frequency", "freeze_interval"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise UserError(f"{name} must be a positive integer, got {value!r}")
+        if self.replay_capacity <= self.batch_size:
+            raise UserError("replay_capacity must exceed batch_size")
+        if isinstance(self.max_episode_steps, bool) or not isinstance(self.max_episode_steps, int):
+            raise UserError(f"max_episode_steps must be a positive integer, got {self.max_episode_steps!r}")
+        if not (0.0 < self.gamma <= 1.0 and self.temperature > 0 and self.learning_rate > 0):
+            raise UserError("gamma must lie in (0, 1], temperature and learning_rate must be positive")
+        if self.epsilon_decay <= 0 or not (0 <= self.epsilon_min <= self.epsilon_start <= 1):
+            raise UserError("need 0 ≤ epsilon_min ≤ epsilon_start ≤ 1 and epsilon_decay > 0")
+        if self.termination == "handset":
+            if "place_cells" not in self.observation:
+                raise UserError("hand-set terminations compare place-cell vectors: the observation needs place_cells")
+            if self.handset_subgoals is None and self.maze != "four_rooms":
+                raise UserError(f"no hand-set sub-goals are known for maze {self.maze!r}; pass handset_subgoals")
+            if len(self.subgoals) != self.n_options:
+                raise UserError(f"need one hand-set sub-goal per option: {len(self.subgoals)} for {self.n_options}")
+
+    @property
+    def subgoals(self) -> tuple[tuple[tuple[float, float], ...], ...]:
+        return FOUR_ROOMS_SUBGOALS if self.handset_subgoals is None else self.handset_subgoals
+
+
+#: Fields that may differ between the agents of one batch; all others must be equal.
+PER_AGENT_FIELDS = (
+    "seed",
+    "learning_rate",
+    "gamma",
+    "xi",
+    "entropy_reg",
+    "temperature",
+    "epsilon_start",
+    "epsilon_min",
+    "epsilon_decay",
+    "step_cap",
+    "stop_threshold",
+    "stop_patience",
+)
+
+#: ``paper``: the paper's table and text. ``fairis``: what the authors' code did (no goal reward,
+#: time limit stored as terminal, 1001-step episodes, 350,000-step cap).
+PRESETS: dict[str, OptionCriticConfig] = {
+    "paper": OptionCriticConfig(),
+    "fairis": OptionCriticConfig(reward="fairis", max_episode_steps=1001, step_cap=350_000),
+}
+
+
+def preset(name: str = "paper", **overrides: Any) -> OptionCriticConfig:
+    """A preset config with fields overridden, e.g. ``preset("paper", maze="one_room_large_obstacle", seed=3)``."""
+    if name not in PRESETS:
+        raise UserError(f"unknown preset {name!r}; choose from {sorted(PRESETS)}")
+    return replace(PRESETS[name], **overrides)
+
+
+def check_batch(configs: Sequence[OptionCriticConfig]) -> None:
+    """Refuse a batch whose agents differ in a field outside :data:`PER_AGENT_FIELDS`."""
+    first = asdict(configs[0])
+    for i, cfg in enumerate(configs[1:], start=1):
+        for name, value in asdict(cfg).items():
+            if name not in PER_AGENT_FIELDS and value != first[name]:
+                raise UserError(
+                    f"agents of one batch must share {name!r} (agent 0: {first[name]!r}, agent {i}: {value!r}); "
+                    f"only {PER_AGENT_FIELDS} may differ"
+                )
