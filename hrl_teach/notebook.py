@@ -3,23 +3,33 @@
 ``show`` displays the source of library functions (read from the library, never copied into a
 notebook); ``smooth`` and ``plot_curve`` draw learning curves as a moving average, the median over
 seeds with the band between the 25th and 75th percentiles; ``log_steps_axis`` gives a log-scaled
-"steps" axis plain tick labels; ``report`` shows a reproduction's figure, claim and checks.
+"steps" axis plain tick labels; ``report`` shows a reproduction's figure, claim and checks; ``sized`` picks a
+run size: the paper's (opt-in), the default, or the fast one.
 """
 
 from __future__ import annotations
 
 import inspect
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.lines import Line2D
 from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
+from hrl_teach.budget import scaled
 from hrl_teach.errors import UserError
 
-__all__ = ["log_steps_axis", "plot_curve", "report", "show", "smooth", "source_of"]
+__all__ = ["log_steps_axis", "plot_curve", "report", "show", "sized", "smooth", "source_of"]
+
+T = TypeVar("T")
+
+
+def sized(paper_scale: bool, *, paper: T, default: T, fast: T) -> T:
+    """A run size with three levels: ``paper`` when the notebook's opt-in ``PAPER_SCALE`` flag is set, else
+    ``default``, or ``fast`` with ``HRL_TEACH_FAST=1`` (:func:`hrl_teach.budget.scaled`)."""
+    return paper if paper_scale else scaled(default, fast=fast)
 
 
 def source_of(function: Callable[..., Any]) -> str:

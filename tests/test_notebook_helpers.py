@@ -106,3 +106,12 @@ def test_report_prints_the_claim_ours_and_the_checks(tmp_path, monkeypatch, caps
     ]
     nbh.report(SimpleNamespace(path=png, claim="One line only.", data=None))
     assert capsys.readouterr().out == "One line only.\n"
+
+
+def test_sized_has_three_levels(monkeypatch):
+    monkeypatch.delenv("HRL_TEACH_FAST", raising=False)
+    assert nbh.sized(False, paper=500_000, default=12_000, fast=3_000) == 12_000
+    assert nbh.sized(True, paper=500_000, default=12_000, fast=3_000) == 500_000
+    monkeypatch.setenv("HRL_TEACH_FAST", "1")
+    assert nbh.sized(False, paper=500_000, default=12_000, fast=3_000) == 3_000
+    assert nbh.sized(True, paper=500_000, default=12_000, fast=3_000) == 500_000  # the flag wins: asked for by hand
