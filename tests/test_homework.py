@@ -86,7 +86,7 @@ def test_each_variant_gets_its_own_message(name, diagnostic):
     ex = hw.get_exercise(name)
     diag = next(d for d in ex.diagnostics if d.name == diagnostic)
     result = hw.check(diag.variant, name)
-    assert not result.passed
+    assert not result.passed and result.status == "failed"
     assert result.diagnostic == diagnostic
     assert result.message == diag.message
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from homework_helpers import assert_registered, case_tags, cases_twice
 
 from hrl_teach import homework as hw
 from hrl_teach.deep import oc_losses as L
@@ -16,34 +17,10 @@ from hrl_teach.homework.exercises import deep_option_critic as ex
 NAMES = ["oc_critic_target", "oc_termination_loss", "oc_policy_loss"]
 
 
-def _variants():
-    return [(name, d.name) for name in NAMES for d in hw.get_exercise(name).diagnostics]
-
-
-# =========================================================================== the registry
 def test_registered_with_checkers_and_the_notebook():
+    assert_registered(NAMES, ex, "notebooks/07_deep_option_critic.ipynb")
     for name in NAMES:
-        exercise = hw.get_exercise(name)
-        assert exercise.notebook == "notebooks/07_deep_option_critic.ipynb"
-        assert len(exercise.diagnostics) >= 3, name
-        assert getattr(hw, f"check_{name}")(hw.reference(name)).passed
-        assert getattr(ex, f"check_{name}")(hw.reference(name)).passed
         assert hw.reference(name).__name__ == name  # the notebook's `hw.check(fn)` finds it by its name
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_reference_passes(name):
-    result = hw.check(hw.reference(name), name)
-    assert result.passed and result.message.startswith("passed all"), repr(result)
-
-
-@pytest.mark.parametrize(("name", "diagnostic"), _variants())
-def test_each_variant_is_rejected_with_its_own_message(name, diagnostic):
-    diag = next(d for d in hw.get_exercise(name).diagnostics if d.name == diagnostic)
-    result = hw.check(diag.variant, name)
-    assert not result.passed and result.status == "failed"
-    assert result.diagnostic == diagnostic
-    assert result.message == diag.message
 
 
 def test_the_diagnostics_asked_for_are_there():
@@ -61,19 +38,12 @@ def test_the_diagnostics_asked_for_are_there():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_cases_are_small_deterministic_and_include_the_edge_cases(name):
-    exercise = hw.get_exercise(name)
-    first = exercise.make_cases(np.random.default_rng(exercise.seed))
-    again = exercise.make_cases(np.random.default_rng(exercise.seed))
-    for a, b in zip(first, again, strict=True):
-        assert a.label == b.label
-        for key, value in a.kwargs.items():
+    for case in cases_twice(name):
+        for key, value in case.kwargs.items():
             if isinstance(value, torch.Tensor):
-                assert torch.equal(value, b.kwargs[key])
                 assert value.dtype in (torch.float64, torch.int64), (name, key)
-                assert value.shape[0] <= 6, (name, a.label)  # a small minibatch: messages print the inputs
-            else:
-                assert value == b.kwargs[key]
-    tags = set().union(*(c.tags for c in first))
+                assert value.shape[0] <= 6, (name, case.label)  # a small minibatch: messages print the inputs
+    tags = case_tags(name)
     wanted = {
         "oc_critic_target": {"terminal", "β = 0", "β = 1", "ties", "greedy option", "B = 1"},
         "oc_termination_loss": {"terminal", "ξ = 0", "greedy option", "ties", "β ∈ {0, 1}", "B = 1"},

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from homework_helpers import assert_registered, case_tags, cases_twice
 
 from hrl_teach import homework as hw
 from hrl_teach.envs.grid import GridMaze
@@ -16,37 +17,12 @@ from hrl_teach.tabular.model import grid_model, sample_start, sample_step
 NAMES = ["utility_upon_arrival", "critic_update", "termination_update", "intra_option_policy_update"]
 
 
-def _variants():
-    return [(name, d.name) for name in NAMES for d in hw.get_exercise(name).diagnostics]
-
-
-# =========================================================================== the registry
 def test_registered_with_checkers_and_the_notebook():
-    for name in NAMES:
-        exercise = hw.get_exercise(name)
-        assert exercise.notebook == "notebooks/04_tabular_option_critic.ipynb"
-        assert len(exercise.diagnostics) >= 3, name
-        assert getattr(hw, f"check_{name}")(hw.reference(name)).passed
-        assert getattr(ex, f"check_{name}")(hw.reference(name)).passed
+    assert_registered(NAMES, ex, "notebooks/04_tabular_option_critic.ipynb")
 
 
 def test_the_optional_exercise_is_the_library_function_itself():
     assert hw.reference("utility_upon_arrival") is oc.utility_upon_arrival
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_reference_passes(name):
-    result = hw.check(hw.reference(name), name)
-    assert result.passed and result.message.startswith("passed all"), repr(result)
-
-
-@pytest.mark.parametrize(("name", "diagnostic"), _variants())
-def test_each_variant_is_rejected_with_its_own_message(name, diagnostic):
-    diag = next(d for d in hw.get_exercise(name).diagnostics if d.name == diagnostic)
-    result = hw.check(diag.variant, name)
-    assert not result.passed and result.status == "failed"
-    assert result.diagnostic == diagnostic
-    assert result.message == diag.message
 
 
 def test_the_diagnostics_asked_for_are_there():
@@ -64,16 +40,10 @@ def test_the_diagnostics_asked_for_are_there():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_cases_are_tiny_deterministic_and_include_the_edge_cases(name):
-    exercise = hw.get_exercise(name)
-    first = exercise.make_cases(np.random.default_rng(exercise.seed))
-    again = exercise.make_cases(np.random.default_rng(exercise.seed))
-    for a, b in zip(first, again, strict=True):
-        assert a.label == b.label
-        for key, value in a.kwargs.items():
-            np.testing.assert_array_equal(value, b.kwargs[key])
-        tables = [v for v in a.kwargs.values() if isinstance(v, np.ndarray) and v.ndim >= 2]
-        assert all(t.shape[0] <= 5 and t.shape[1] <= 3 for t in tables), (name, a.label)
-    tags = set().union(*(c.tags for c in first))
+    for case in cases_twice(name):
+        tables = [v for v in case.kwargs.values() if isinstance(v, np.ndarray) and v.ndim >= 2]
+        assert all(t.shape[0] <= 5 and t.shape[1] <= 3 for t in tables), (name, case.label)
+    tags = case_tags(name)
     wanted = {
         "utility_upon_arrival": {"β = 0", "β = 1", "greedy option"},
         "critic_update": {"terminal", "self-loop", "β = 0", "β = 1", "greedy option"},
@@ -207,11 +177,16 @@ def test_correct_solutions_written_differently_pass():
 
 
 def test_student_pieces_replay_the_library_too():
-    model = grid_model(GridMaze.classic_four_rooms(max_episode_steps=100))
-    config = oc.option_critic_config("paper", n_options=2)
+    """Pieces written differently (loops, NumPy) in Algorithm 1's order give the library's run: the same episode
+    lengths, and parameters equal up to rounding (a loop adds in another order than NumPy)."""
+    model = grid_model(GridMaze.classic_four_rooms(max_episode_steps=200))
+    config = oc.option_critic_config("paper", n_options=3, xi=0.05)
     pieces = (critic_update_loops, termination_update_numpy, intra_option_policy_update_numpy)
-    _, steps = _algorithm_1(model, 3, config, 0, *pieces)
-    assert steps.shape == (3,) and steps.min() >= 1
+    params, steps = _algorithm_1(model, 8, config, 5, *pieces)
+    library = oc.option_critic(model, 8, n_options=3, xi=0.05, seed=5)
+    np.testing.assert_array_equal(steps, library.steps)
+    for mine, theirs in zip(params, library.params, strict=True):
+        np.testing.assert_allclose(mine, theirs, rtol=0, atol=1e-12)
 
 
 def test_termination_at_s_written_naturally():

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from homework_helpers import assert_registered, case_tags, cases_twice
 
 from hrl_teach import homework as hw
 from hrl_teach.envs.grid import GridMaze
@@ -15,45 +16,14 @@ from hrl_teach.tabular.options import hallway_options, option_arrays, option_mod
 NAMES = ["option_model", "smdp_q_update", "intra_option_q_update", "intra_option_model_update"]
 
 
-def _variants():
-    return [(name, d.name) for name in NAMES for d in hw.get_exercise(name).diagnostics]
-
-
-# =========================================================================== the registry
 def test_registered_with_checkers_and_notebooks():
-    for name in NAMES:
-        exercise = hw.get_exercise(name)
-        assert exercise.notebook.startswith("notebooks/0")
-        assert len(exercise.diagnostics) >= 3, name
-        assert getattr(hw, f"check_{name}")(hw.reference(name)).passed
-        assert getattr(ex, f"check_{name}")(hw.reference(name)).passed
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_reference_passes(name):
-    result = hw.check(hw.reference(name), name)
-    assert result.passed and result.message.startswith("passed all"), repr(result)
-
-
-@pytest.mark.parametrize(("name", "diagnostic"), _variants())
-def test_each_variant_is_rejected_with_its_own_message(name, diagnostic):
-    diag = next(d for d in hw.get_exercise(name).diagnostics if d.name == diagnostic)
-    result = hw.check(diag.variant, name)
-    assert not result.passed and result.status == "failed"
-    assert result.diagnostic == diagnostic
-    assert result.message == diag.message
+    assert_registered(NAMES, ex)
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_cases_are_tiny_deterministic_and_include_the_edge_cases(name):
-    exercise = hw.get_exercise(name)
-    first = exercise.make_cases(np.random.default_rng(exercise.seed))
-    again = exercise.make_cases(np.random.default_rng(exercise.seed))
-    for a, b in zip(first, again, strict=True):
-        assert a.label == b.label
-        for key, value in a.kwargs.items():
-            np.testing.assert_array_equal(value, b.kwargs[key])
-    tags = set().union(*(c.tags for c in first))
+    first = cases_twice(name)
+    tags = case_tags(name)
     assert tags & {"terminal", "goal"}, f"{name} has no terminal case"
     for case in first:
         kw = case.kwargs

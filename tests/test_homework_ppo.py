@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from homework_helpers import assert_registered, case_tags, cases_twice
 
 from hrl_teach import homework as hw
 from hrl_teach.deep import ppo, ppo_losses
@@ -24,10 +25,6 @@ def _one_thread():
     torch.set_num_threads(before)
 
 
-def _variants():
-    return [(name, d.name) for name in NAMES for d in hw.get_exercise(name).diagnostics]
-
-
 def _t(*values):
     return torch.tensor(values, dtype=torch.float64)
 
@@ -38,31 +35,12 @@ def _flags(*values):
 
 # =========================================================================== the registry
 def test_registered_with_checkers_and_the_notebook():
-    for name in NAMES:
-        exercise = hw.get_exercise(name)
-        assert exercise.notebook == "notebooks/08_ppo.ipynb"
-        assert len(exercise.diagnostics) >= 3, name
-        assert getattr(ex, f"check_{name}")(hw.reference(name)).passed
+    assert_registered(NAMES, ex, "notebooks/08_ppo.ipynb")
 
 
 def test_the_references_are_the_library_functions_the_trainer_calls():
     for name in NAMES:
         assert hw.reference(name) is getattr(ppo_losses, name) is getattr(ppo, name)
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_reference_passes(name):
-    result = hw.check(hw.reference(name), name)
-    assert result.passed and result.message.startswith("passed all"), repr(result)
-
-
-@pytest.mark.parametrize(("name", "diagnostic"), _variants())
-def test_each_variant_is_rejected_with_its_own_message(name, diagnostic):
-    diag = next(d for d in hw.get_exercise(name).diagnostics if d.name == diagnostic)
-    result = hw.check(diag.variant, name)
-    assert not result.passed and result.status == "failed"
-    assert result.diagnostic == diagnostic
-    assert result.message == diag.message
 
 
 def test_the_diagnostics_asked_for_are_there():
@@ -82,18 +60,11 @@ def test_the_diagnostics_asked_for_are_there():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_cases_are_small_deterministic_and_include_the_edge_cases(name):
-    exercise = hw.get_exercise(name)
-    first = exercise.make_cases(np.random.default_rng(exercise.seed))
-    again = exercise.make_cases(np.random.default_rng(exercise.seed))
-    for a, b in zip(first, again, strict=True):
-        assert a.label == b.label
-        for key, value in a.kwargs.items():
+    for case in cases_twice(name):
+        for key, value in case.kwargs.items():
             if isinstance(value, torch.Tensor):
-                torch.testing.assert_close(value, b.kwargs[key], rtol=0, atol=0)
-                assert value.shape[-1] <= 8 and value.numel() <= 16, (name, a.label, key)
-            else:
-                assert value == b.kwargs[key]
-    tags = set().union(*(c.tags for c in first))
+                assert value.shape[-1] <= 8 and value.numel() <= 16, (name, case.label, key)
+    tags = case_tags(name)
     wanted = {
         "gae_advantages": {"terminated", "truncated", "terminated and truncated", "λ = 0", "λ = 1", "batched"},
         "clipped_policy_loss": {"ratio 1", "zero advantages", "Â > 0", "Â < 0", "batched"},

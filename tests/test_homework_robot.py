@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from homework_helpers import assert_registered, case_tags, cases_twice
 
 from hrl_teach import homework as hw
 from hrl_teach.envs import ROBOT, ContinuousMaze, RobotGeometry, get_maze, kernels
@@ -16,33 +17,8 @@ from hrl_teach.homework.exercises import robot as ex
 NAMES = ["robot_move", "place_cell_activations", "lidar_ranges"]
 
 
-def _variants():
-    return [(name, d.name) for name in NAMES for d in hw.get_exercise(name).diagnostics]
-
-
-# =========================================================================== the registry
 def test_registered_with_checkers_and_the_notebook():
-    for name in NAMES:
-        exercise = hw.get_exercise(name)
-        assert exercise.notebook == "notebooks/05_the_robot_and_its_maze.ipynb"
-        assert len(exercise.diagnostics) >= 3, name
-        assert getattr(hw, f"check_{name}")(hw.reference(name)).passed
-        assert getattr(ex, f"check_{name}")(hw.reference(name)).passed
-
-
-@pytest.mark.parametrize("name", NAMES)
-def test_reference_passes(name):
-    result = hw.check(hw.reference(name), name)
-    assert result.passed and result.message.startswith("passed all"), repr(result)
-
-
-@pytest.mark.parametrize(("name", "diagnostic"), _variants())
-def test_each_variant_is_rejected_with_its_own_message(name, diagnostic):
-    diag = next(d for d in hw.get_exercise(name).diagnostics if d.name == diagnostic)
-    result = hw.check(diag.variant, name)
-    assert not result.passed and result.status == "failed"
-    assert result.diagnostic == diagnostic
-    assert result.message == diag.message
+    assert_registered(NAMES, ex, "notebooks/05_the_robot_and_its_maze.ipynb")
 
 
 def test_the_diagnostics_asked_for_are_there():
@@ -56,18 +32,8 @@ def test_the_diagnostics_asked_for_are_there():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_cases_are_deterministic_and_include_the_edge_cases(name):
-    exercise = hw.get_exercise(name)
-    first = exercise.make_cases(np.random.default_rng(exercise.seed))
-    again = exercise.make_cases(np.random.default_rng(exercise.seed))
-    assert 6 <= len(first) <= 20
-    for a, b in zip(first, again, strict=True):
-        assert a.label == b.label
-        for key, value in a.kwargs.items():
-            if isinstance(value, np.ndarray):
-                np.testing.assert_array_equal(value, b.kwargs[key])
-            else:
-                assert value == b.kwargs[key]
-    tags = set().union(*(c.tags for c in first))
+    assert 6 <= len(cases_twice(name)) <= 20
+    tags = case_tags(name)
     wanted = {
         "robot_move": {"blocked", "exactly block_distance", "advance 0", "stops early", "diagonal", "step 0.4"},
         "place_cell_activations": {"on a centre", "tie", "non-square", "narrow", "wide"},
