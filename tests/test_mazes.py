@@ -85,6 +85,8 @@ def test_walls_are_read_only_so_a_maze_cannot_be_changed_under_an_env():
         (dict(arena=(3, -3, -3, 3)), "x_min < x_max"),
         (dict(arena=(1, 2)), "arena must be four"),
         (dict(name=""), "name must be"),
+        (dict(name="../../elsewhere"), "name must be 1 to 64 letters, digits, '_', '-' or '.' .it names files"),
+        (dict(name="x" * 65), "name must be 1 to 64 letters"),
         (dict(place_cells_per_side=1.5), "place_cells_per_side"),
         (dict(goal=(-2.0, -2.0)), "already within goal_radius"),
     ],

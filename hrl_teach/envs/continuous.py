@@ -110,7 +110,12 @@ class _World:
         if not isinstance(robot, RobotGeometry):
             raise TypeError(f"robot must be a RobotGeometry, got {type(robot).__name__}")
         parts = parse_observation(observation)
-        reward = resolve_reward(reward)
+        try:
+            reward = resolve_reward(reward)
+        except UserError:
+            raise
+        except ValueError as exc:  # rewards' own checks, one line each
+            raise UserError(str(exc)) from None
         if max_episode_steps is not None and (
             isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, (int, np.integer))
         ):

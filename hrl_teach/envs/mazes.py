@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from dataclasses import dataclass, field
 from functools import cache, cached_property
 from os import PathLike
@@ -73,11 +74,11 @@ class RobotGeometry:
         for name in ("step_length", "block_distance", "stop_distance"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.inf):
-                raise UserError(f"robot {name} must be a positive, finite number of metres, got {value!r}")
+                raise UserError(f"robot {name} must be a positive, finite number of metres, got {_short(value)}")
         for name in ("block_half_angle", "stop_half_angle"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not (0 < value < math.pi / 2):
-                raise UserError(f"robot {name} must be in (0, π/2) radians, got {value!r}")
+                raise UserError(f"robot {name} must be in (0, π/2) radians, got {_short(value)}")
 
     @cached_property
     def motion(self) -> kernels.Motion:
@@ -125,7 +126,7 @@ def _as_point(value: Any, field_name: str) -> tuple[float, float]:
 
 def _as_number(value: Any, field_name: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise MazeError(f"{field_name} must be a number, got {type(value).__name__} {value!r}")
+        raise MazeError(f"{field_name} must be a number, got {type(value).__name__} {_short(value)}")
     try:
         number = float(value)
     except OverflowError:
@@ -177,8 +178,11 @@ class Maze:
     ``NUMBA_DISABLE_JIT=1``)."""
 
     def __post_init__(self) -> None:
-        if not isinstance(self.name, str) or not self.name:
-            raise MazeError(f"name must be a non-empty string, got {self.name!r}")
+        if not isinstance(self.name, str) or not re.fullmatch(r"[\w.-]{1,64}", self.name):
+            raise MazeError(
+                "name must be 1 to 64 letters, digits, '_', '-' or '.' (it names files and env ids), "
+                f"got {_short(self.name)}"
+            )
         arena = np.asarray(self.arena, dtype=float) if _is_numeric_seq(self.arena) else None
         if arena is None or arena.shape != (4,) or not np.all(np.isfinite(arena)):
             raise MazeError(
@@ -382,7 +386,7 @@ class Maze:
         kwargs = dict(data)
         kwargs.setdefault("name", "user_maze")
         if "arena" in kwargs:
-            kwargs["arena"] = tuple(kwargs["arena"]) if _is_numeric_seq(kwargs["arena"]) else kwargs["arena"]
+            kwargs["arena"] = tuple(kwargs["arena"]) if isinstance(kwargs["arena"], list) else kwargs["arena"]
         return cls(**kwargs)
 
     def __eq__(self, other: object) -> bool:
@@ -535,7 +539,7 @@ def get_maze(name: str) -> Maze:
     """One of the paper's mazes by name (see :data:`MAZE_NAMES`)."""
     if name not in _PAPER_MAZES:
         raise MazeError(
-            f"unknown maze {name!r}; choose one of {list(MAZE_NAMES)} (hrl-teach mazes), or give the path of a "
+            f"unknown maze {_short(name)}; choose one of {list(MAZE_NAMES)} (hrl-teach mazes), or give the path of a "
             ".json maze file (load_maze)"
         )
     return Maze(name=name, **_PAPER_MAZES[name], check_reachable=False)
