@@ -1,5 +1,6 @@
 """The hrl-teach command as a newcomer uses it."""
 
+import importlib.metadata
 import json
 import os
 import subprocess
@@ -138,6 +139,7 @@ def test_version_and_a_help_without_markup_or_internal_commands(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["--version"])
     assert exit_.value.code == 0 and capsys.readouterr().out == f"hrl-teach {hrl_teach.__version__}\n"
+    assert hrl_teach.__version__ == importlib.metadata.version("hrl_teach")  # one version, pyproject's
     with pytest.raises(SystemExit):
         main(["--help"])
     out = capsys.readouterr().out
@@ -354,3 +356,10 @@ def test_an_interrupted_command_says_so_without_a_traceback(monkeypatch, capsys)
     monkeypatch.setattr(cli, "_cmd_mazes", interrupted)
     assert main(["mazes"]) == 130
     assert capsys.readouterr().err == "\nhrl-teach: interrupted\n"
+
+
+def test_missing_output_folders_are_created_with_their_parents(tmp_path):
+    from hrl_teach.cli import _output_folder
+
+    deep = tmp_path / "a" / "b" / "run"
+    assert _output_folder(deep, "--out") == deep and deep.is_dir() and not list(deep.iterdir())
