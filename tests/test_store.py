@@ -76,6 +76,9 @@ def test_atomic_write_keeps_the_old_file_when_the_writer_fails_and_leaves_no_tem
     names = {store.temporary_name(target).name for _ in range(50)}
     assert len(names) == 50 and all(n.startswith(".checkpoint.pt.") and n.endswith(".partial") for n in names)
     assert f".{os.getpid()}." in next(iter(names))
+    left = store.temporary_name(target)
+    left.write_text("a killed writer's")
+    assert store.remove_temporaries(tmp_path) == [left] and sorted(p.name for p in tmp_path.iterdir()) == [target.name]
 
 
 def test_appended_csv_reads_back_as_the_whole_frame_with_one_header(tmp_path):

@@ -53,6 +53,7 @@ __all__ = [
     "machine_record",
     "read_json",
     "record_environment",
+    "remove_temporaries",
     "temporary_name",
     "write_csv",
 ]
@@ -111,6 +112,16 @@ def temporary_name(path: str | Path) -> Path:
     path = Path(path)
     host = socket.gethostname().replace(os.sep, "_")
     return path.with_name(f".{path.name}.{host}.{os.getpid()}.{secrets.token_hex(4)}.partial")
+
+
+def remove_temporaries(folder: str | Path) -> list[Path]:
+    """Delete the temporaries that killed writers left in ``folder`` (call it holding the folder's :func:`claim`)."""
+    removed = []
+    for partial in Path(folder).glob(".*.partial"):
+        with contextlib.suppress(FileNotFoundError):
+            partial.unlink()
+            removed.append(partial)
+    return removed
 
 
 def atomic_write(path: str | Path, write: Callable[[Path], Any]) -> Path:
