@@ -14,6 +14,7 @@ from hrl_teach.experiments import exp3_handset_subgoals as exp3
 from hrl_teach.experiments import exp4_termination_sweep as exp4
 from hrl_teach.experiments.base import NO_CONVERGENCE, Condition, Scale, run_conditions
 from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+from hrl_teach.stats import detectable_d
 from hrl_teach.verdict import Verdict
 
 TINY = Scale(
@@ -61,6 +62,16 @@ def test_experiment_4_is_one_batch_of_eleven_xi_times_five_seeds():
     xis = sorted({round(cfg.xi, 2) for cfg in sweep.configs})
     assert xis == [round(0.01 * i, 2) for i in range(11)] and len(sweep.configs) == 55
     assert {cfg.termination for cfg in sweep.configs} == {"learned"}
+
+
+def test_experiment_2_at_the_papers_twenty_runs():
+    twenty = Scale.paper().with_runs(exp2.PAPER_RUNS)
+    assert twenty.seeds == tuple(range(20)) and twenty.name == "paper-20runs" and twenty.step_cap == 500_000
+    assert [len(c.configs) for c in exp2.conditions(twenty)] == [20, 20]
+    assert [cfg.seed for cfg in exp2.conditions(twenty)[1].configs] == list(range(20))
+    assert len(Scale.paper().seeds) == 5  # the default stays the paper's 5
+    with pytest.raises(ValueError, match="runs must be a positive whole number"):
+        Scale.paper().with_runs(0)
 
 
 def test_scale_and_condition_refuse_bad_sizes():
@@ -135,6 +146,12 @@ def test_experiment_4_anova_finds_options_that_lengthen_with_xi():
     assert claims.loc["average option length (steps)", "reason"] == "significance agrees"
     assert claims.loc["average option length (steps)", "verdict"] is Verdict.AGREES
     assert claims.loc["shortest path (steps)", "p_value"] > 1e-3  # paths drawn alike: no effect to find
+    length = claims.loc["average option length (steps)"]
+    assert length["effect"] > length["detectable_effect"] and length["tukey"] == "3 of 3 pairs differ"
+    tukey = exp4.tukey_tables(_agents(groups, ("xi",)))
+    assert set(tukey["metric"]) == set(claims.index) and len(tukey) == 3 * 3
+    lengths = tukey[tukey.metric == "average option length (steps)"]
+    assert lengths["reject"].all() and (lengths["meandiff"] > 0).all()  # each larger ξ: longer options
     table = exp4.paper_table(_agents(groups, ("xi",)).assign(converged=True))
     assert table["option_length (paper)"].tolist() == [1.033, 8.655, 33.392]
 
@@ -200,6 +217,22 @@ def test_cli_experiment_prints_the_table_and_each_claim(tmp_path, capsys):
     assert "seeds must be one or more integers ≥ 0" in capsys.readouterr().err
 
 
+def test_cli_experiment_runs_n_seeds_and_prints_the_statistics_beside_each_claim(tmp_path, capsys):
+    args = ["experiment", "2", "--runs", "3", "--step-cap", "600", "--out", str(tmp_path), "--quiet"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "paper-3runs-custom: 3 seeds" in out  # --runs names the scale; --step-cap marks it custom
+    claims = pd.read_csv(tmp_path / "exp2_critic_subgoals-paper-3runs-custom" / "claims.csv")
+    for column in ("welch_p", "mann_whitney_p", "diff_low", "diff_high", "effect", "detectable_effect", "tukey"):
+        assert column in claims.columns
+    judged = [line for line in out.splitlines() if line.startswith("      ") and "detectable at 80% power" in line]
+    tested = claims[claims["detectable_effect"].notna()]
+    assert len(judged) == len(tested)  # a line of Welch, Mann–Whitney, bootstrap and power under each tested claim
+    assert np.allclose(tested["detectable_effect"], detectable_d(3, 3))
+    assert main(["experiment", "2", "--runs", "3", "--seeds", "0", "--out", str(tmp_path)]) == 2
+    assert "not both" in capsys.readouterr().err
+
+
 def test_each_experiment_draws_its_own_figure_a_panel_per_metric(tmp_path):
     result = exp2.run(TINY, tmp_path, progress=False)
     figure = exp2.figure(result)
@@ -207,8 +240,37 @@ def test_each_experiment_draws_its_own_figure_a_panel_per_metric(tmp_path):
     assert labels == ["convergence time (steps)", "shortest path (steps)", "average option length (steps)"]
     assert figure.get_suptitle().startswith("Experiment 2: learned terminations")
     assert result.path == tmp_path / "summary.png"
-    sweep = exp4.figure(exp4.Reproduction("exp4", exp4.claims(result.agents.assign(xi=0.01)),
-                                          {"agents": result.agents.assign(xi=0.01)}, scale=TINY))
+    sweep = exp4.figure(
+        exp4.Reproduction(
+            "exp4", exp4.claims(result.agents.assign(xi=0.01)), {"agents": result.agents.assign(xi=0.01)}, scale=TINY
+        )
+    )
     assert [ax.get_ylabel() for ax in sweep.axes] == [
-        "average option length (steps)", "convergence time (steps)", "shortest path (steps)"
+        "average option length (steps)",
+        "convergence time (steps)",
+        "shortest path (steps)",
     ]
+
+
+def test_one_result_type_for_every_reproduction():
+    from hrl_teach.experiments.result import Reproduction, checked, claim_row
+
+    ok = checked("demo", "Paper: x. Ours: y.", {"first": True, "second": True})
+    bad = checked("demo", "Paper: x. Ours: y.", {"first": True, "second": False})
+    assert ok.agrees and ok.verdict is Verdict.AGREES and ok.reason == "agrees"
+    assert not bad.agrees and bad.verdict is Verdict.DIFFERS and bad.reason == "differs: second"
+    claims = pd.DataFrame(
+        [claim_row("a", Verdict.AGREES, metric="m"), claim_row("b", Verdict.UNDERPOWERED, "direction differs, ...")]
+    )
+    agents = pd.DataFrame({"converged": [True, False, False]})
+    result = Reproduction("exp", claims, {"agents": agents}, scale=TINY)
+    assert result.verdict is Verdict.UNDERPOWERED and not result.agrees  # the least favourable claim
+    assert result.summary().splitlines()[0].startswith("1 of 3 agents met their stopping rule before the cap of 1,200")
+    assert "- ! **underpowered**: b: direction differs, ..." in result.summary()
+    with pytest.raises(ValueError, match="no 'episodes' table"):
+        _ = ok.episodes
+    with pytest.raises(TypeError, match="Verdict members"):
+        Reproduction("x", pd.DataFrame({"claim": ["c"], "verdict": ["agrees"]}))
+    assert Verdict.parse("~") is Verdict.SAME_DIRECTION_NOT_SIGNIFICANT and Verdict.parse("AGREES") is Verdict.AGREES
+    with pytest.raises(ValueError, match="is not a verdict"):
+        Verdict.parse("fine")

@@ -27,9 +27,9 @@ from hrl_teach.experiments.base import (
     unless_all_capped,
 )
 from hrl_teach.experiments.plots import plot_xi_sweep, title_experiment
-from hrl_teach.stats import claims_table, one_way_anova
+from hrl_teach.stats import claims_table, one_way_anova, tukey_hsd
 
-__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "figure", "paper_table", "run"]
+__all__ = ["PAPER", "PAPER_P", "claims", "conditions", "figure", "paper_table", "run", "tukey_tables"]
 
 NUMBER = 4
 NAME = "exp4_termination_sweep"
@@ -68,9 +68,7 @@ _PANELS = (_METRICS[1], _METRICS[0], _METRICS[2])
 def conditions(scale: Scale) -> list[Condition]:
     """One batch: every ξ of ``scale.xis`` × every seed, learned terminations, four rooms."""
     configs = [
-        preset("paper", maze=MAZE, seed=s, step_cap=scale.step_cap, xi=xi)
-        for xi in scale.xis
-        for s in scale.seeds
+        preset("paper", maze=MAZE, seed=s, step_cap=scale.step_cap, xi=xi) for xi in scale.xis for s in scale.seeds
     ]
     return [Condition(f"sweep-{MAZE}", configs, {"maze": MAZE})]
 
@@ -84,6 +82,25 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
     if "converged" in agents.columns:
         rows[0] = unless_all_capped(rows[0], agents["converged"])
     return claims_table(rows)
+
+
+def tukey_tables(agents: pd.DataFrame) -> pd.DataFrame:
+    """Tukey's HSD between every pair of ξ for each measure: which values of ξ differ (``hrl_teach.stats.tukey_hsd``).
+
+    One row per (measure, pair of ξ) with ``metric``, ``group1``, ``group2`` (the two ξ),
+    ``meandiff``, ``p_adj``, ``lower``, ``upper`` and ``reject``; a measure with a ξ of fewer
+    than two finite runs is left out (Tukey needs a spread within every group).
+    """
+    frames = []
+    for column, _, _, metric in _METRICS:
+        finite = agents[pd.to_numeric(agents[column], errors="coerce").abs() < float("inf")]
+        counts = finite.groupby("xi").size()
+        if len(counts) < 2 or counts.min() < 2:
+            continue
+        pairs = tukey_hsd(finite[column], finite["xi"].round(2))
+        frames.append(pairs.assign(metric=metric)[["metric", *pairs.columns]])
+    columns = ["metric", "group1", "group2", "meandiff", "p_adj", "lower", "upper", "reject"]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=columns)
 
 
 def paper_table(agents: pd.DataFrame) -> pd.DataFrame:

@@ -92,6 +92,22 @@ class Reproduction:
         """The words behind the verdict(s), one line per claim."""
         return "\n".join(str(r) for r in self.claims["reason"])
 
+    def summary(self) -> str:
+        """What this result says, in Markdown computed from its own tables: how many agents converged, each verdict."""
+        lines = []
+        agents = self.data.get("agents") if isinstance(self.data, dict) else None
+        if agents is not None and "converged" in agents.columns and self.scale is not None:
+            lines.append(
+                f"{int(agents['converged'].sum())} of {len(agents)} agents met their stopping rule before the cap of "
+                f"{self.scale.step_cap:,} steps ({self.scale.name} scale, {len(self.scale.seeds)} seeds per condition)."
+            )
+            lines.append("")
+        for row in self.claims.to_dict("records"):
+            metric = f" ({row['metric']})" if isinstance(row.get("metric"), str) and row["metric"] else ""
+            verdict = row["verdict"]
+            lines.append(f"- {verdict.symbol} **{verdict.label}**: {row['claim']}{metric}: {row['reason']}")
+        return "\n".join(lines)
+
     # ------------------------------------------------------------------ an experiment's tables
     def _table(self, name: str) -> pd.DataFrame:
         if not isinstance(self.data, dict) or name not in self.data:
