@@ -623,6 +623,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _path_problem(exc: OSError) -> str:
+    """One line for an OSError about a path: what the system said, and what to do about it."""
+    import errno
+
+    fixes = {
+        errno.ENOENT: "check the path (a folder on the way may be missing)",
+        errno.EEXIST: "a file is where a folder is needed; give another path",
+        errno.ENOTDIR: "a file is where a folder is needed; give another path",
+        errno.EISDIR: "a folder is where a file is needed; give a file's path",
+        errno.EACCES: "choose a path you may write to, or fix its permissions",
+        errno.EPERM: "choose a path you may write to, or fix its permissions",
+        errno.EROFS: "the disk is read-only; choose a path on another disk",
+        errno.ENOSPC: "the disk is full; free some space or choose another disk",
+    }
+    fix = fixes.get(exc.errno, "check the path and its permissions")
+    return f"cannot use {str(exc.filename)!r} ({exc.strerror or exc}); {fix}"
+
+
 def _fail(message: str) -> int:
     """Print ``hrl-teach: error: <message>`` (one line) and return the exit status 2."""
     print(f"hrl-teach: error: {' '.join(str(message).split())}", file=sys.stderr)
@@ -642,10 +660,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:
         if exc.filename is None:  # not about a path: a bug, keep its traceback
             raise
-        return _fail(
-            f"cannot use {str(exc.filename)!r}: {exc.strerror or exc}; check that the path exists and that you may "
-            "read and write there"
-        )
+        return _fail(_path_problem(exc))
 
 
 if __name__ == "__main__":

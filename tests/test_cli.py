@@ -312,7 +312,7 @@ def test_main_prints_user_errors_and_refused_paths_as_one_line(monkeypatch, caps
     monkeypatch.setattr(cli, "_cmd_mazes", denied)
     assert main(["mazes"]) == 2
     err = one_line_error(capsys)
-    assert "cannot use '/somewhere/file.csv': Permission denied; check that the path exists" in err
+    assert "cannot use '/somewhere/file.csv' (Permission denied); choose a path you may write to" in err
 
     def bug(args):
         raise OSError("not about a path")
