@@ -68,6 +68,38 @@ stopping               20 episodes < 50    spec §8 (:class:`PPOStopping`), cap 
 Following SB3 where the paper is silent keeps the benchmark against SB3 a comparison of
 implementations, not of settings (``benchmarks/bench_ppo.py``).
 
+The authors' PPO (preset ``fairis``)
+------------------------------------
+The table above is the preset ``"paper"``. The authors' own PPO script differed from it in
+every row below (docs/paper_setup.md §10; the script itself was never committed, so these are
+inferred from a later copy). ``ppo_preset("fairis")`` switches all of them; each is also a
+field of its own, to switch alone:
+
+=========================  =====================  ===========================================
+field                      paper (default)        fairis
+=========================  =====================  ===========================================
+``n_steps`` (interval)     2048                   5 (an update every 5 steps)
+``memory``                 ``"rollout"``          ``"windows"`` (:mod:`hrl_teach.deep.ppo_authors`)
+``gae``                    ``"episodic"``         ``"leaky"`` (sums across episode ends)
+``normalize_advantage``    True                   False
+``max_grad_norm``          0.5                    ``inf`` (no clipping)
+``init``                   ``"orthogonal"``       ``"torch"`` (``nn.Linear``'s own)
+``adam_eps``               1e-5                   1e-8
+``random_action_logp``     ``"policy"``           ``"uniform"`` (log 1/8)
+ε rule                     mean of 20 at the      max of the last (4, 5, 5) < (1500, 750, 150),
+                           level < 500/200/100    not restarted, after more than 5 episodes
+``epsilon_decay``          1 (off)                1 (commented out in their script)
+``reward``                 ``"paper"``            ``"fairis_ppo"`` (−1 / −2 / +100, timeout 0, done)
+``max_episode_steps``      1000                   2500
+``step_cap``               500,000                1,000,000
+``step_length``            0.5 m                  0.42 m (what Webots drove)
+=========================  =====================  ===========================================
+
+With ``memory="windows"`` an iteration is: 5 steps (values V(s_t) stored as they are seen),
+append them to the memory, GAE over the memory, 4 epochs of window minibatches (one each,
+with the authors' sizes), then keep the last 8 episode endings. That is far more arithmetic
+per environment step than a rollout buffer (``benchmarks/bench_ppo_arithmetic.py``).
+
 Batching K agents
 -----------------
 :class:`PPOTrainer` trains K independent agents (seeds, or settings that do not change any

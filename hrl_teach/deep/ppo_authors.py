@@ -18,6 +18,10 @@ and updates every few steps (``PPOConfig.n_steps = 5``) on **windows** of it:
 4. after the update only the last ``C`` episode endings are kept, each with the ``S − 1``
    steps before it: positions ``max(0, i − S + 1) … i`` for the last C episode ends i
    (:func:`carried_positions`; C = 8, S = 9). With no episode end in memory nothing is kept.
+   Positions are memory positions, as in the authors' code: since every update drops the steps
+   that are not near an episode end, an episode that ends has at most its last ``n_steps``
+   steps in memory, and its 9 positions reach back into the endings carried before it (with
+   ``n_steps = 5`` the carried memory is 8 × 5 = 40 transitions, not 72).
 
 The advantages of the memory come from :func:`hrl_teach.deep.ppo_losses.leaky_gae_advantages`
 (the authors' GAE, which leaks across episode ends) or from the usual
