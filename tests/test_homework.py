@@ -851,3 +851,91 @@ def test_every_check_is_deterministic():
             for key in x.kwargs:
                 if isinstance(x.kwargs[key], np.ndarray):
                     np.testing.assert_array_equal(x.kwargs[key], y.kwargs[key])
+
+
+# =========================================================================== all costs in the TD updates
+def test_q_learning_with_a_max_started_at_zero_is_named_on_costs():
+    def q_learning_update(q, s_tm1, a_tm1, r_t, discount_t, s_t, alpha):
+        best = 0.0
+        for a in range(q.shape[1]):
+            best = max(best, q[s_t, a])
+        td_error = r_t + discount_t * best - q[s_tm1, a_tm1]
+        q[s_tm1, a_tm1] += alpha * td_error
+        return td_error
+
+    result = hw.check(q_learning_update)
+    assert result.diagnostic == "max_from_zero" and result.summary == "Started the maximum at 0."
+    assert "all costs" in {t for c in core._prepared(hw.get_exercise("q_learning_update")).cases for t in c.tags}
+
+
+# =========================================================================== the instructor's grading seed
+def _hard_coded_backup(tmp_path: Path) -> Path:
+    """A submission that answers bellman_backup from a table of the public cases' answers, zeros elsewhere."""
+    cases = core._prepared(hw.get_exercise("bellman_backup")).cases
+    table = {
+        repr(np.round(c.kwargs["v"], 6).tolist()): hw.reference("bellman_backup")(*c.args()).tolist() for c in cases
+    }
+    folder = tmp_path / "class"
+    folder.mkdir()
+    (folder / "mallory.py").write_text(
+        "import numpy as np\n\n"
+        f"ANSWERS = {table!r}\n\n\n"
+        "def bellman_backup(P, R, v, gamma):\n"
+        "    return np.array(ANSWERS.get(repr(np.round(v, 6).tolist()), np.zeros(len(v)).tolist()))\n"
+    )
+    shutil.copy(EXAMPLES / "ada.py", folder / "ada.py")
+    return folder
+
+
+def test_a_grading_seed_fails_answers_hard_coded_for_the_public_cases(tmp_path: Path):
+    folder = _hard_coded_backup(tmp_path)
+    options = {"exercises": ["bellman_backup"], "isolate": False}
+    public = grading.grade_directory(folder, **options)
+    assert public.loc["mallory", "bellman_backup"] == "✓" and public.attrs["seed"] is None  # the self-check passes
+    graded = grading.grade_directory(folder, seed=20261220, **options)
+    assert graded.loc["mallory", "bellman_backup"].startswith("✗") and graded.attrs["seed"] == 20261220
+    assert graded.loc["ada", "bellman_backup"] == "✓"  # an honest solution passes under any seed
+    assert core.grading_seed() is None  # the seed was only for that grading
+    assert hw.check(hw.reference("bellman_backup")).passed
+
+
+def test_the_grading_seed_from_the_command_line_and_the_environment(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+):
+    folder = _hard_coded_backup(tmp_path)
+    args = ["grade", str(folder), "--in-process", "-e", "bellman_backup"]
+    assert main([*args, "--seed", "7"]) == 0
+    out = capsys.readouterr().out
+    assert "grading seed 7" in out and "mallory  bellman_backup" in out  # listed among the problems
+    monkeypatch.setenv(core.GRADING_SEED_ENV, "8")
+    assert core.grading_seed() == 8
+    assert main(args) == 0
+    assert "grading seed 8" in capsys.readouterr().out
+    monkeypatch.delenv(core.GRADING_SEED_ENV)
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "the public cases" in out and "problems" not in out
+    assert main([*args, "--seed", "-3"]) == 2
+    assert "is not a seed" in capsys.readouterr().err
+    monkeypatch.setenv(core.GRADING_SEED_ENV, "many")
+    with pytest.raises(UserError, match=core.GRADING_SEED_ENV):
+        core.grading_seed()
+
+
+def test_the_public_cases_stay_and_a_seed_redraws_only_the_random_ones():
+    for name in ["bellman_backup", "q_learning_update", "smdp_q_update", "transition_discount"]:
+        ex = hw.get_exercise(name)
+        public = core._prepared(ex).cases
+        fixed = ex.make_cases(np.random.default_rng(ex.seed))
+        assert [c.label for c in public] == [c.label for c in fixed]
+        with core.seeded_cases(5):
+            seeded = core._prepared(ex).cases
+            assert hw.check(hw.reference(name)).passed
+            for diag in ex.diagnostics:  # every known mistake is still caught, and named, on the instructor's cases
+                assert hw.check(diag.variant, name).diagnostic == diag.name, (name, diag.name)
+        assert [c.label for c in seeded] == [c.label for c in public]
+        differ = [
+            not all(np.array_equal(np.asarray(a.kwargs[k]), np.asarray(b.kwargs[k])) for k in a.kwargs)
+            for a, b in zip(public, seeded, strict=True)
+        ]
+        assert any(differ) == (name != "transition_discount"), name  # its cases are all written out by hand

@@ -236,3 +236,30 @@ def test_a_critic_that_changes_beta_is_told_so():
 
     result = hw.check(critic_update)
     assert not result.passed and "you changed `beta`" in result.message
+
+
+def _max_from_zero(row):
+    best = 0.0
+    for x in row:
+        best = max(best, x)
+    return best
+
+
+def test_a_max_started_at_zero_is_named_on_costs():
+    def critic_update(q_u, q_omega, beta, s_tm1, w_tm1, a_tm1, r_t, gamma, terminated, s_t, alpha):
+        b = beta[s_t, w_tm1]
+        u = (1 - b) * q_omega[s_t, w_tm1] + b * _max_from_zero(q_omega[s_t])
+        delta = r_t + (0.0 if terminated else gamma) * u - q_u[s_tm1, w_tm1, a_tm1]
+        q_u[s_tm1, w_tm1, a_tm1] += alpha * delta
+        return delta
+
+    def termination_update(vartheta, q_omega, s_tm1, w_tm1, s_t, xi, alpha):
+        beta = 1 / (1 + np.exp(-vartheta[s_t, w_tm1]))
+        advantage = q_omega[s_t, w_tm1] - _max_from_zero(q_omega[s_t])
+        vartheta[s_t, w_tm1] -= alpha * beta * (1 - beta) * (advantage + xi)
+        return 1 / (1 + np.exp(-vartheta[s_t, w_tm1]))
+
+    for fn in (critic_update, termination_update):
+        result = hw.check(fn)
+        assert result.diagnostic == "max_from_zero" and result.summary == "Started the maximum at 0.", fn.__name__
+        assert "all costs" in case_tags(fn.__name__)

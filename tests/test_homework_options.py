@@ -220,3 +220,86 @@ def test_stubs_are_not_implemented_yet():
 
     result = hw.check(smdp_q_update)
     assert result.status == "not_implemented" and result.yours_or_reference() is ex.smdp_q_update
+
+
+# =========================================================================== cases where shortcuts go wrong
+def _smdp_with_best(best_of):
+    """An SMDP update, correct but for how the best available option's value is found."""
+
+    def smdp_q_update(q, s_tm1, o_tm1, rewards, gamma, terminated, s_t, available_t, alpha):
+        r = sum(gamma**i * x for i, x in enumerate(rewards))
+        target = r if terminated else r + gamma ** len(rewards) * best_of(q[s_t], available_t)
+        delta = target - q[s_tm1, o_tm1]
+        q[s_tm1, o_tm1] += alpha * delta
+        return delta
+
+    return smdp_q_update
+
+
+def _best_from_zero(row, available):
+    best = 0.0
+    for o in range(row.shape[0]):
+        if available[o] and row[o] > best:
+            best = row[o]
+    return best
+
+
+def test_smdp_max_started_at_zero_or_masked_with_zero_is_named_on_costs():
+    result = hw.check(_smdp_with_best(_best_from_zero), "smdp_q_update")
+    assert result.diagnostic == "max_from_zero" and result.summary == "Started the maximum at 0."
+    masked = hw.check(_smdp_with_best(lambda row, available: np.where(available, row, 0.0).max()), "smdp_q_update")
+    assert masked.diagnostic == "unavailable_as_zero" and "-np.inf" in masked.message
+    inf_mask = _smdp_with_best(lambda row, available: np.where(available, row, -np.inf).max() if available.any() else 0)
+    assert hw.check(inf_mask, "smdp_q_update").passed  # masking with −∞ is right
+    assert "all costs" in case_tags("smdp_q_update")
+
+
+def test_smdp_discount_one_power_short_is_named():
+    def smdp_q_update(q, s_tm1, o_tm1, rewards, gamma, terminated, s_t, available_t, alpha):
+        r, discount = 0.0, 1.0
+        for i, x in enumerate(rewards):  # γ^k counted alongside the rewards: one power short at the end
+            discount = gamma**i
+            r += discount * x
+        target = r if terminated else r + discount * q[s_t][available_t].max()
+        delta = target - q[s_tm1, o_tm1]
+        q[s_tm1, o_tm1] += alpha * delta
+        return delta
+
+    result = hw.check(smdp_q_update)
+    assert result.diagnostic == "gamma_k_minus_1" and result.summary == "Used γ^(k−1) instead of γ^k."
+
+
+def _intra_with_best(best_of):
+    def intra_option_q_update(q, s_tm1, o_tm1, a_tm1, r_t, discount_t, s_t, initiation, action, termination, alpha):
+        consistent = np.flatnonzero(action[:, s_tm1] == a_tm1)
+        best = best_of(q[s_t], initiation[:, s_t])
+        beta = termination[consistent, s_t]
+        u = (1 - beta) * q[s_t, consistent] + beta * best
+        q[s_tm1, consistent] += alpha * (r_t + discount_t * u - q[s_tm1, consistent])
+        return len(consistent)
+
+    return intra_option_q_update
+
+
+def test_intra_option_max_started_at_zero_or_masked_with_zero_is_named_on_costs():
+    result = hw.check(_intra_with_best(_best_from_zero), "intra_option_q_update")
+    assert result.diagnostic == "max_from_zero" and "every reward is a cost" in result.message
+    masked = _intra_with_best(lambda row, available: np.where(available, row, 0.0).max())
+    assert hw.check(masked, "intra_option_q_update").diagnostic == "unavailable_as_zero"
+    assert "all costs" in case_tags("intra_option_q_update")
+
+
+def test_option_model_cut_after_a_fixed_number_of_steps_fails_on_the_long_option():
+    def option_model(P, R, gamma, policy, termination):
+        P_pi = np.einsum("sa,sat->st", policy, P)
+        r_pi = (policy * R).sum(axis=1)
+        r, p = np.zeros(P.shape[0]), np.zeros(P.shape[:1] * 2)
+        for _ in range(100):  # enough for short options, not for one that runs ~50 steps at γ = 0.995
+            r = r_pi + gamma * P_pi @ ((1 - termination) * r)
+            p = gamma * P_pi @ (np.diag(termination) + (1 - termination)[:, None] * p)
+        return r, p
+
+    result = hw.check(option_model)
+    assert not result.passed and result.details["n_failed"] == 1
+    assert "exactly the long horizon cases" in result.message and "np.linalg.solve" in result.message
+    assert hw.check(option_model_iterated, "option_model").passed  # iterated long enough, it is right

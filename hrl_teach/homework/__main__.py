@@ -6,6 +6,7 @@
     python -m hrl_teach.homework check alice.py            # full messages for one submission
     python -m hrl_teach.homework grade submissions/ --csv grades.csv
     python -m hrl_teach.homework grade submissions/ --long --csv feedback.csv
+    python -m hrl_teach.homework grade submissions/ --seed 20261220   # the instructor's own cases
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     if not Path(args.path).exists():
         raise UserError(f"{args.path}: no such file or folder; give a .py file, a notebook or a solutions.py folder")
     records = grade_submission(
-        args.path, exercises=args.exercise or None, time_limit=args.time_limit, limits=_limits(args)
+        args.path, exercises=args.exercise or None, time_limit=args.time_limit, limits=_limits(args), seed=args.seed
     )
     if not any(r["exercise"] is not None or r["status"] == "load_error" for r in records):
         print(f"{args.path}: no function named like an exercise (see `list`)", file=sys.stderr)
@@ -65,8 +66,11 @@ def _cmd_grade(args: argparse.Namespace) -> int:
         long=args.long,
         limits=_limits(args),
         hidden=hidden,
+        seed=args.seed,
     )
-    print(f"isolation: {table.attrs.get('isolation', 'none')} (see examples/grading/README.md)\n")
+    seed = table.attrs.get("seed")
+    cases = "the public cases" if seed is None else f"cases drawn with grading seed {seed}"
+    print(f"isolation: {table.attrs.get('isolation', 'none')} (see examples/grading/README.md); {cases}\n")
     if args.long:
         for r in table.to_dict("records"):
             mark = "✓" if r["passed"] else "✗"
@@ -108,6 +112,12 @@ def _parser() -> argparse.ArgumentParser:
         p.add_argument("--time-limit", type=float, default=None, help="seconds per call of a student's function")
         p.add_argument(
             "--memory-mb", type=int, default=2048, help="address space of each sandboxed submission, MiB (default 2048)"
+        )
+        p.add_argument(
+            "--seed",
+            default=None,
+            help="the instructor's grading seed: draw the random cases with it, so answers hard-coded for the public "
+            "cases fail (default: $HRL_TEACH_GRADING_SEED, else the public cases students check against)",
         )
 
     p = sub.add_parser("check", help="check one submission and print the full messages")

@@ -3,8 +3,9 @@ r"""The checking machinery: exercises, cases, known mistakes, and the result a s
 How a check works
 -----------------
 An :class:`Exercise` names a function the student writes (``q_learning_update``), the
-reference solution, and a generator of :class:`Case`\ s — inputs drawn with a fixed seed,
-edge cases included (terminal transitions with discount 0, ties, γ = 0, a single action).
+reference solution, and a generator of :class:`Case`\ s — inputs drawn with a fixed seed
+(and an instructor's grading seed when one is set, :func:`grading_seed`), edge cases
+included (terminal transitions with discount 0, ties, γ = 0, a single action).
 :func:`check` calls the student's function on *copies* of every case's arguments and
 compares what it did with what the reference does:
 
@@ -48,6 +49,7 @@ import contextlib
 import copy
 import html
 import inspect
+import os
 import signal
 import threading
 import time
@@ -58,7 +60,10 @@ from typing import Any
 
 import numpy as np
 
+from hrl_teach.errors import UserError
+
 __all__ = [
+    "GRADING_SEED_ENV",
     "Case",
     "CheckResult",
     "CheckTimeout",
@@ -69,14 +74,18 @@ __all__ = [
     "Run",
     "assert_passes",
     "call_repeatedly",
+    "case_generator",
     "check",
     "exercise_names",
     "get_exercise",
+    "grading_seed",
     "make_checker",
     "reference",
     "register",
     "run_function",
     "run_with_gradients",
+    "seeded_cases",
+    "set_grading_seed",
     "student_trace",
     "time_limit",
 ]
@@ -342,6 +351,59 @@ def reference(name: str | Exercise) -> Callable[..., Any]:
     return get_exercise(name).reference
 
 
+# =========================================================================== the grading seed
+#: Environment variable naming the instructor's grading seed (see :func:`grading_seed`).
+GRADING_SEED_ENV = "HRL_TEACH_GRADING_SEED"
+_GRADING_SEED: list[int | None] = [None]
+
+
+def _parse_seed(value: Any, where: str) -> int:
+    text = str(value).strip()
+    if not text.isdigit() or len(text) > 19:
+        raise UserError(f"{where} {value!r} is not a seed; give a whole number from 0 to 2**63 - 1 (e.g. 20261220)")
+    return int(text)
+
+
+def grading_seed() -> int | None:
+    """The seed the random cases are drawn with besides each exercise's own, or None (the public cases).
+
+    Set by :func:`set_grading_seed` (``grade --seed N``) or else the environment variable
+    ``HRL_TEACH_GRADING_SEED``. None, the default, gives the cases every student's self-check
+    sees; an instructor's own seed gives other random inputs, so answers hard-coded for the
+    public cases fail. Cases written out by hand (ε = 0, a terminated step) stay the same.
+    """
+    if _GRADING_SEED[0] is not None:
+        return _GRADING_SEED[0]
+    value = os.environ.get(GRADING_SEED_ENV, "").strip()
+    return None if not value else _parse_seed(value, GRADING_SEED_ENV)
+
+
+def set_grading_seed(seed: int | str | None) -> int | None:
+    """Draw every exercise's cases with ``seed`` from now on (None: the public cases); returns the previous one."""
+    previous = _GRADING_SEED[0]
+    _GRADING_SEED[0] = None if seed is None else _parse_seed(seed, "grading seed")
+    return previous
+
+
+@contextlib.contextmanager
+def seeded_cases(seed: int | str | None) -> Iterator[None]:
+    """Within the block, cases are drawn with the grading seed ``seed`` (None: as outside)."""
+    if seed is None:
+        yield
+        return
+    previous = set_grading_seed(seed)
+    try:
+        yield
+    finally:
+        _GRADING_SEED[0] = previous
+
+
+def case_generator(ex: Exercise) -> np.random.Generator:
+    """The generator ``ex.make_cases`` draws from: ``ex.seed`` alone, or with the grading seed."""
+    seed = grading_seed()
+    return np.random.default_rng(ex.seed if seed is None else [seed, ex.seed])
+
+
 @dataclass
 class _Prepared:
     """An exercise's cases (drawn with its seed), the oracle's observations, and the variants', computed once."""
@@ -350,6 +412,8 @@ class _Prepared:
     cases: list[Case]
     expected: list[Any]
     variants: dict[str, list[Any]] = field(default_factory=dict)
+    seed: int | None = None
+    """The grading seed the cases were drawn with."""
 
     def variant(self, diag: Diagnostic) -> list[Any]:
         """The variant's observation on every case (None where the variant itself fails)."""
@@ -366,10 +430,11 @@ class _Prepared:
 
 
 def _prepared(ex: Exercise) -> _Prepared:
+    seed = grading_seed()
     cached = _CACHE.get(ex.name)
-    if cached is not None and cached.exercise is ex:
+    if cached is not None and cached.exercise is ex and cached.seed == seed:
         return cached
-    cases = list(ex.make_cases(np.random.default_rng(ex.seed)))
+    cases = list(ex.make_cases(case_generator(ex)))
     if not cases:
         raise ValueError(f"exercise {ex.name!r} made no cases")
     for case in cases:
@@ -383,7 +448,7 @@ def _prepared(ex: Exercise) -> _Prepared:
     for case, want in zip(cases, expected, strict=True):
         if isinstance(want, Run) and want.error is not None:
             raise RuntimeError(f"the reference of {ex.name!r} raised on case {case.label!r}: {want.error!r}")
-    prepared = _Prepared(ex, cases, expected)
+    prepared = _Prepared(ex, cases, expected, seed=seed)
     if _REGISTRY.get(ex.name) is ex:
         _CACHE[ex.name] = prepared
     return prepared

@@ -43,7 +43,16 @@ from typing import Any
 import pandas as pd
 
 from hrl_teach.errors import UserError
-from hrl_teach.homework.core import DEFAULT_TIME_LIMIT, CheckTimeout, check, exercise_names, get_exercise, time_limit
+from hrl_teach.homework.core import (
+    DEFAULT_TIME_LIMIT,
+    CheckTimeout,
+    check,
+    exercise_names,
+    get_exercise,
+    grading_seed,
+    seeded_cases,
+    time_limit,
+)
 
 __all__ = [
     "Submission",
@@ -394,8 +403,13 @@ def grade_submission(
     isolate: bool = True,
     limits: Any = None,
     hidden: Sequence[str | os.PathLike[str]] = (),
+    seed: int | None = None,
 ) -> list[dict[str, Any]]:
     """Check every exercise one submission defines; one record per exercise.
+
+    ``seed`` (an instructor's grading seed) draws the random cases with it too
+    (:func:`hrl_teach.homework.core.grading_seed`); None keeps the public cases (or the
+    ``HRL_TEACH_GRADING_SEED`` environment variable's).
 
     ``isolate=True`` (the default) runs the submission in a sandbox
     (:mod:`hrl_teach.homework.sandbox`, with ``limits``, a
@@ -406,6 +420,19 @@ def grade_submission(
     ``status`` is ``"load_error"`` there, ``"warning"`` for a skipped notebook cell,
     ``"not_own"`` for a function that is, wraps or calls the library's.
     """
+    with seeded_cases(seed):
+        return _grade_submission(path, student, exercises, time_limit, isolate, limits, hidden)
+
+
+def _grade_submission(
+    path: str | os.PathLike[str],
+    student: str | None,
+    exercises: Sequence[str] | None,
+    time_limit: float | None,
+    isolate: bool,
+    limits: Any,
+    hidden: Sequence[str | os.PathLike[str]],
+) -> list[dict[str, Any]]:
     names = list(exercises) if exercises is not None else exercise_names()
     if not isolate:
         sub = load_submission(path, student=student)
@@ -480,6 +507,7 @@ def grade_directory(
     long: bool = False,
     limits: Any = None,
     hidden: Sequence[str | os.PathLike[str]] = (),
+    seed: int | None = None,
 ) -> pd.DataFrame:
     """Grade every submission in ``path`` (see the module docstring); returns the table.
 
@@ -490,9 +518,28 @@ def grade_directory(
     check to those names; ``isolate`` grades each submission in its own sandbox, ``jobs``
     of them at a time (default: up to 4), ``limits`` bounding each, ``hidden`` naming more
     paths (the gradebook's folder) to keep out of their reach; ``time_limit`` bounds each
-    call of a student's function, in seconds. ``table.attrs["isolation"]`` says how the
-    submissions were isolated (``"namespaces"``, ``"process"`` or ``"none"``).
+    call of a student's function, in seconds; ``seed``, the instructor's grading seed, draws
+    the random cases with it too, so answers hard-coded for the public cases fail (see
+    :func:`grade_submission`). ``table.attrs["isolation"]`` says how the submissions were
+    isolated (``"namespaces"``, ``"process"`` or ``"none"``), ``table.attrs["seed"]`` which
+    grading seed drew the cases (None: the public ones).
     """
+    with seeded_cases(seed):
+        table = _grade_directory(path, exercises, isolate, jobs, time_limit, long, limits, hidden)
+        table.attrs["seed"] = grading_seed()
+    return table
+
+
+def _grade_directory(
+    path: str | os.PathLike[str],
+    exercises: Sequence[str] | None,
+    isolate: bool,
+    jobs: int | None,
+    time_limit: float | None,
+    long: bool,
+    limits: Any,
+    hidden: Sequence[str | os.PathLike[str]],
+) -> pd.DataFrame:
     submissions = find_submissions(path)
     names = list(exercises) if exercises is not None else exercise_names()
     for name in names:  # draw the cases and the reference's outputs once, before the workers share them

@@ -248,6 +248,10 @@ def _critic_cases(rng: np.random.Generator) -> list[Case]:
     add(t, 3, with_w(t, 0), 3, 0.7, 0.0, False, 0, 0.5, "γ = 0: the target is r alone", "γ = 0")
     zeros = (np.zeros((_S, _O, _A)), np.zeros((_S, _O)), np.full((_S, _O), 0.5))
     add(zeros, 1, 0, 0, 1, 0.9, False, 2, 0.5, "tables of zeros (the start), integer reward r_t = 1", "zeros")
+    t = tables()
+    costs = (-np.abs(t[0]) * 10 - 1, -np.round(rng.uniform(5.0, 20.0, size=(_S, _O)), 2), t[2])
+    add(costs, 2, with_w(costs, 4), 1, -1.0, 0.99, False, 4, 0.5, "every reward a cost (all Q < 0), γ = 0.99",
+        "all costs")  # fmt: skip
     return cases
 
 
@@ -259,7 +263,12 @@ def _critic_variant(
     def variant(q_u, q_omega, beta, s_tm1, w_tm1, a_tm1, r_t, gamma, terminated, s_t, alpha):
         x = s_t if at == "s_t" else s_tm1
         row = q_omega[x]
-        value = {"max": row.max(), "others": np.delete(row, w_tm1).max(), "mean": row.mean()}[v]
+        value = {
+            "max": row.max(),
+            "others": np.delete(row, w_tm1).max(),
+            "mean": row.mean(),
+            "from_zero": max(row.max(), 0.0),
+        }[v]
         b = beta[x, w_tm1]
         target_u = {
             "mix": (1 - b) * row[w_tm1] + b * value,
@@ -316,6 +325,13 @@ _CRITIC_MISTAKES = [
         "(intra-option Q-learning): V_Ω(s′) = max_ω′ Q_Ω(s′,ω′), not the average of a uniformly random choice.",
     ),
     Diagnostic(
+        "max_from_zero",
+        _critic_variant(v="from_zero"),
+        "Started the maximum at 0. Your V_Ω(s′) = max_ω′ Q_Ω(s′,ω′) never goes below 0 (best = 0 before the "
+        "loop), but where every reward is a cost every Q_Ω is negative and the best is still negative. Start "
+        "from -np.inf, or take q_omega[s_t].max().",
+    ),
+    Diagnostic(
         "u_at_s_tm1",
         _critic_variant(at="s_tm1"),
         "Computed U in s instead of s′. U is the value of arriving in s′ with ω: β_ω(s′), Q_Ω(s′,ω) and "
@@ -366,19 +382,22 @@ def _termination_cases(rng: np.random.Generator) -> list[Case]:
     add(vt, q, 3, _not_greedy(rng, q[4]), 4, 0.05, 0.25, "ϑ = 0 everywhere (β = 1/2, as at the start)", "zeros")
     vt, q = tables()
     add(vt, q, 1, _not_greedy(rng, q[0]), 0, 0.5, 1.0, "α = 1, ξ = 0.5")
+    vt, q = _rounded(rng, _S, _O, scale=1.5), -np.round(rng.uniform(5.0, 20.0, size=(_S, _O)), 2)
+    add(vt, q, 0, int(np.argmax(q[3])), 3, 0.01, 0.5, "every reward a cost (all Q < 0), ω greedy in s′", "all costs")
     return cases
 
 
 def _termination_variant(
     *, at: str = "s_t", ascent: bool = False, xi_sign: float = 1.0, sigma_prime: bool = True,
-    reversed_advantage: bool = False, returns: str = "new",
+    reversed_advantage: bool = False, returns: str = "new", max_from_zero: bool = False,
 ) -> Any:  # fmt: skip
     """A termination update with one thing changed (see the diagnostics' names)."""
 
     def variant(vartheta, q_omega, s_tm1, w_tm1, s_t, xi, alpha):
         x = s_t if at == "s_t" else s_tm1
         row = q_omega[x]
-        advantage = row.max() - row[w_tm1] if reversed_advantage else row[w_tm1] - row.max()
+        best = max(row.max(), 0.0) if max_from_zero else row.max()
+        advantage = best - row[w_tm1] if reversed_advantage else row[w_tm1] - best
         old = _sigmoid(vartheta[x, w_tm1])
         slope = old * (1.0 - old) if sigma_prime else 1.0
         step = alpha * slope * (advantage + xi_sign * xi)
@@ -427,6 +446,13 @@ _TERMINATION_MISTAKES = [
         _termination_variant(reversed_advantage=True),
         "Used V_Ω(s′) − Q_Ω(s′,ω) as the advantage. The advantage of going on with ω is "
         "A_Ω(s′,ω) = Q_Ω(s′,ω) − V_Ω(s′) (≤ 0 with V_Ω the max), and ξ is added to it.",
+    ),
+    Diagnostic(
+        "max_from_zero",
+        _termination_variant(max_from_zero=True),
+        "Started the maximum at 0. Your V_Ω(s′) = max_ω′ Q_Ω(s′,ω′) never goes below 0 (best = 0 before the "
+        "loop), but where every reward is a cost every Q_Ω is negative: then even the greedy option gets a "
+        "negative advantage and is pushed to stop. Start from -np.inf, or take q_omega[s_t].max().",
     ),
     Diagnostic(
         "returned_old_beta",
@@ -615,6 +641,7 @@ CRITIC_UPDATE = register(
             "greedy option": "When ω is the best option in s′, U = Q_Ω(s′,ω) whatever β is.",
             "zeros": "With an integer reward, make sure nothing is computed in integer arithmetic.",
             "γ = 0": "With γ = 0 the target is r_t alone.",
+            "all costs": "Every Q here is negative: a max must be able to be negative (start it from -np.inf, not 0).",
         },
         notebook=_NOTEBOOK,
     )
@@ -636,6 +663,7 @@ TERMINATION_UPDATE = register(
             "no change": "Advantage 0 and ξ = 0: ϑ stays as it is, and you return σ(ϑ[s′,ω]).",
             "saturated": "σ′(ϑ) = β(1 − β) with β before the step; near β = 1 it is small.",
             "ξ > −A": "With A_Ω + ξ > 0 the step lowers β even though ω is not the best option.",
+            "all costs": "Every Q here is negative: a max must be able to be negative (start it from -np.inf, not 0).",
         },
         notebook=_NOTEBOOK,
     )

@@ -196,6 +196,8 @@ def _model_case_arrays(
         elif beta == "long":
             termination = np.zeros(n_states)
             termination[rng.integers(n_states)] = 1.0
+        elif beta == "rare":  # stops with probability 1–3 % per step: ~50 steps on average
+            termination = np.round(rng.uniform(0.01, 0.03, size=n_states), 3)
         else:  # fractional
             termination = np.round(rng.uniform(0.1, 0.9, size=n_states), 2)
         if terminal:
@@ -250,6 +252,14 @@ def _option_model_cases(rng: np.random.Generator) -> list[Case]:
         "primitive",
     )
     add(_model_case_arrays(rng, 3, 2), 0.0, "γ = 0", "γ = 0")
+    # A long horizon: a sum or a loop cut after a fixed number of steps (100) is still far from the model.
+    P, R, policy, termination = _model_case_arrays(rng, 5, 2, beta="rare", stochastic_policy=True)
+    add(
+        (P, -np.abs(R) - 0.5, policy, termination),
+        0.995,
+        "an option that rarely stops (β ≈ 0.02: ~50 steps), every reward a cost, γ = 0.995",
+        "long horizon",
+    )
     return cases
 
 
@@ -428,6 +438,37 @@ def _smdp_cases(rng: np.random.Generator) -> list[Case]:
     avail = [True, True, False, True]
     hide_best(q, 2, avail, 0)
     add(q, 0, 0, rewards(4), 1.0, False, 2, avail, 0.5, "γ = 1 (undiscounted), k = 4", "γ = 1")
+    # Every reward a cost, so every Q is negative: a max that starts at 0 (or counts an unavailable option as 0)
+    # shows; a long option at γ = 0.99 tells γ^k from γ^(k−1).
+    costs = -np.round(rng.uniform(0.5, 1.5, size=12), 2)
+    q = -np.round(rng.uniform(5.0, 20.0, size=(n_s, n_o)), 2)
+    add(
+        q,
+        2,
+        1,
+        costs,
+        0.99,
+        False,
+        5,
+        [True] * n_o,
+        0.5,
+        "every reward a cost, all options available, k = 12, γ = 0.99",
+        "all costs",
+    )
+    q = -np.round(rng.uniform(5.0, 20.0, size=(n_s, n_o)), 2)
+    add(
+        q,
+        4,
+        3,
+        costs[:6],
+        0.99,
+        False,
+        1,
+        [True, False, True, True],
+        0.5,
+        "every reward a cost, option 1 unavailable in s′, k = 6, γ = 0.99",
+        "all costs",
+    )
     return cases
 
 
@@ -450,7 +491,7 @@ def _smdp_variant(
             r = np.sum(rewards * gamma ** np.arange(1, k + 1))
         else:
             r = np.sum(rewards * gamma ** np.arange(k))
-        discount = gamma if bootstrap == "gamma" else gamma**k
+        discount = {"gamma": gamma, "gamma_k_minus_1": gamma ** (k - 1)}.get(bootstrap, gamma**k)
         if terminal and terminated:
             discount = 0.0
         row = q[s_t]
@@ -458,8 +499,11 @@ def _smdp_variant(
             v = row.max()
         elif value == "same_option":
             v = row[o_tm1]
+        elif value == "unavailable_zero":  # np.where(available_t, row, 0).max()
+            v = np.where(available_t, row, 0.0).max()
         else:
             v = row[available_t].max() if available_t.any() else 0.0
+            v = max(v, 0.0) if value == "max_from_zero" else v
         target = r + discount * v
         td = target - q[s_tm1, o_tm1]
         if update == "replace":
@@ -480,6 +524,13 @@ _SMDP_MISTAKES = [
         "as if it took one step.",
     ),
     Diagnostic(
+        "gamma_k_minus_1",
+        _smdp_variant(bootstrap="gamma_k_minus_1"),
+        "Used γ^(k−1) instead of γ^k. After k steps the option's last reward was discounted by γ^(k−1), and the "
+        "state it stopped in is one step further: target = r + γ^k max_{o′ ∈ O_s′} Q(s′, o′) with k = "
+        "len(rewards) (a one-step option bootstraps with γ, not 1).",
+    ),
+    Diagnostic(
         "summed_rewards",
         _smdp_variant(reward="summed"),
         "Summed the rewards without discounting them. The option's reward is r = r_1 + γ r_2 + … + γ^(k−1) r_k, "
@@ -497,6 +548,20 @@ _SMDP_MISTAKES = [
         "Took the max over all options, not those available in s′. The next decision is made among the options "
         "that can start in s′, O_s′ = {o′ : available_t[o′]}: use max over q[s_t][available_t]. An unavailable "
         "option's entry is never learned and must not leak into the target.",
+    ),
+    Diagnostic(
+        "max_from_zero",
+        _smdp_variant(value="max_from_zero"),
+        "Started the maximum at 0. Your max over the available options never goes below 0 (best = 0 before the "
+        "loop), but where every reward is a cost every Q(s′, o′) is negative and the best is still negative. "
+        "Start from -np.inf (or take q[s_t][available_t].max()).",
+    ),
+    Diagnostic(
+        "unavailable_as_zero",
+        _smdp_variant(value="unavailable_zero"),
+        "Masked unavailable options with 0, not −∞. np.where(available_t, q[s_t], 0).max() lets an unavailable "
+        "option count as worth 0, which beats every available one when all values are costs. Mask with -np.inf, "
+        "or take q[s_t][available_t].max().",
     ),
     Diagnostic(
         "bootstrap_at_terminal",
@@ -628,6 +693,18 @@ def _intra_cases(rng: np.random.Generator) -> list[Case]:
     action[:, 0] = np.where(action[:, 0] == 0, 1, action[:, 0])
     q = table(arrays, 2, arrays[3])
     add(q, 0, -1, 0, 0.4, 0.9, 2, (arrays[0], action, arrays[2]), 0.5, "no option takes a_tm1 in s_tm1", "none")
+    # Every reward a cost, so every Q is negative: a max that starts at 0, or an unavailable option counted as 0,
+    # shows (once with an option unavailable in s′, once with all of them available).
+    for s, a, s_next, everyone, label in [
+        (1, 2, 4, False, "every reward a cost (all Q < 0), γ = 0.99, an option unavailable in s′"),
+        (5, 0, 3, True, "every reward a cost (all Q < 0), γ = 0.99, every option available in s′"),
+    ]:
+        initiation, action, termination, roles = _intra_option_arrays(rng, s, a, s_next, fractional=True)
+        if everyone:
+            initiation[:, s_next] = True
+        q = -np.round(rng.uniform(5.0, 20.0, size=(_N_S, _N_O)), 2)
+        r = -float(np.round(rng.uniform(0.5, 1.5), 2))
+        add(q, s, -1, a, r, 0.99, s_next, (initiation, action, termination), 0.5, label, "all costs")
     return cases
 
 
@@ -657,8 +734,11 @@ def _intra_variant(
             row = q[s_t]
             if best == "all":
                 m = row.max()
+            elif best == "unavailable_zero":
+                m = np.where(initiation[:, s_t], row, 0.0).max()
             else:
                 m = row[initiation[:, s_t]].max() if initiation[:, s_t].any() else 0.0
+                m = max(m, 0.0) if best == "from_zero" else m
             beta = termination[o, s_tm1] if beta_at == "departure" else termination[o, s_t]
             if u == "continue":
                 value = row[o]
@@ -720,6 +800,20 @@ _INTRA_MISTAKES = [
         _intra_variant(best="all"),
         "Took the max over all options, not those available in s′. When o stops in s′ the next option is "
         "chosen among O_s′ = {o′ : initiation[o′, s_t]}: max over q[s_t][initiation[:, s_t]].",
+    ),
+    Diagnostic(
+        "max_from_zero",
+        _intra_variant(best="from_zero"),
+        "Started the maximum at 0. Your max over the options available in s′ never goes below 0 (best = 0 "
+        "before the loop), but where every reward is a cost every Q(s′, o′) is negative and the best is still "
+        "negative. Start from -np.inf, or take q[s_t][initiation[:, s_t]].max().",
+    ),
+    Diagnostic(
+        "unavailable_as_zero",
+        _intra_variant(best="unavailable_zero"),
+        "Masked unavailable options with 0, not −∞. np.where(initiation[:, s_t], q[s_t], 0).max() lets an "
+        "option that cannot start in s′ count as worth 0, which beats every available one when all values are "
+        "costs. Mask with -np.inf, or take q[s_t][initiation[:, s_t]].max().",
     ),
     Diagnostic(
         "beta_of_departure_state",
@@ -875,6 +969,9 @@ OPTION_MODEL = register(
             "γ = 0": "With γ = 0 only the first reward counts: r^o = r_π and p^o = 0.",
             "terminal": "The terminal state is absorbing with reward 0 and the option stops on arriving there.",
             "fractional β": "β(x) is the probability of stopping in x: weigh the two branches by β(x) and 1 − β(x).",
+            "long horizon": "This option runs ~50 steps on average, so a sum or a loop cut after a fixed number of "
+            "steps is still far off: solve the linear systems (np.linalg.solve), or iterate until the largest "
+            "change is below 1e-12.",
         },
         notebook=_NOTEBOOK_02,
     )
@@ -895,6 +992,8 @@ SMDP_Q_UPDATE = register(
             "terminal": "When the episode terminated during the option, the target is the option's reward alone.",
             "self-loop": "When s_t == s_tm1, compute the target before you change Q(s_tm1, o_tm1).",
             "k = 1": "With k = 1 the update is ordinary Q-learning over options.",
+            "all costs": "Every reward here is a cost, so every Q is negative: a max must be able to be negative "
+            "(start from -np.inf, not 0, and mask unavailable options with -np.inf).",
             "ints": "With integer rewards, make sure nothing is computed in integer arithmetic.",
         },
         notebook=_NOTEBOOK_02,
@@ -917,6 +1016,8 @@ INTRA_OPTION_Q_UPDATE = register(
             "terminal": "On a terminal transition discount_t = 0: the target is r_t alone.",
             "self-loop": "When s_t == s_tm1, compute every target before changing any entry of q.",
             "none": "When no option's policy takes a_tm1 in s_tm1, nothing changes and the count is 0.",
+            "all costs": "Every reward here is a cost, so every Q is negative: a max must be able to be negative "
+            "(start from -np.inf, not 0, and mask unavailable options with -np.inf).",
         },
         notebook=_NOTEBOOK_03,
     )

@@ -513,6 +513,8 @@ def _td_cases(rng: np.random.Generator, with_next_action: bool) -> list[Case]:
     add(table(), 0, 2, 0.7, 0.9, 5, 1.0, "α = 1", "α = 1")
     if with_next_action:
         add(table(), 4, 1, 0.2, 0.9, 0, 0.5, "the next action is the greedy one", "greedy next action")
+    costs = -np.round(rng.uniform(2.0, 30.0, size=(n_s, n_a)), 2)  # every reward a cost: every Q negative
+    add(costs, 3, 0, -1.0, 0.99, 1, 0.5, "every reward a cost (all Q < 0), discount_t = 0.99", "all costs")
     return cases
 
 
@@ -647,6 +649,13 @@ _Q_LEARNING_MISTAKES = [
         _q_variant(lambda q, s, a, r, g, s2, a2: r + g * q.max()),
         "Took the max over the whole table. q.max() is the largest entry of all states and actions; the "
         "target uses only the next state's row: max_a′ Q(s_t, a′) = q[s_t].max().",
+    ),
+    Diagnostic(
+        "max_from_zero",
+        _q_variant(lambda q, s, a, r, g, s2, a2: r + g * max(q[s2].max(), 0.0)),
+        "Started the maximum at 0. Your max_a′ Q(s_t, a′) never goes below 0 (best = 0 before the loop), but "
+        "where every reward is a cost every Q is negative and the best is still negative. Start from -np.inf "
+        "or the first entry, or take q[s_t].max().",
     ),
     Diagnostic(
         "mean_over_next_actions",
@@ -1002,6 +1011,7 @@ _TD_HINTS = {
     "self-loop": "When s_t == s_tm1, compute the target from the table *before* you change Q(s_tm1, a_tm1).",
     "ties": "Several next actions share the maximum; the max is still one number.",
     "zeros": "With integer inputs, make sure nothing is computed in integer arithmetic.",
+    "all costs": "Every value here is negative: a max must be able to be negative (start it from -np.inf, not 0).",
 }
 
 Q_LEARNING_UPDATE = register(
