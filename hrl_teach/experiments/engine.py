@@ -1,0 +1,568 @@
+"""An experiment as a set of tasks, run on every core or on a Dask cluster, with the same bytes whatever the split.
+
+A **task** is one :func:`~hrl_teach.experiments.runner.train_resumable` folder: a whole
+condition, or a contiguous chunk of a condition's agents. A condition is split into chunks only
+when its trainer declares ``batch_invariant = True`` (each agent's arithmetic is the same alone
+or in any batch), so a split changes nothing but the wall time; every other condition is one
+task. The split is decided when a condition is first started and kept in
+``<condition>/plan.json``, so a resume with another ``--workers`` trains the same folders::
+
+    out_dir/<condition>/                 an unsplit condition: the task's run folder itself
+    out_dir/<condition>/plan.json        a split one: its chunks, ...
+    out_dir/<condition>/agents-0-2/      ... one run folder per chunk (agents 0 to 2 of the condition)
+    out_dir/<condition>/agents.csv       ... and the chunks merged (agents renumbered), as if unsplit
+    out_dir/<condition>/episodes.csv
+
+Executors (:class:`EngineSpec`):
+
+- ``local`` with ``workers=1``: the tasks one after another in this process;
+- ``local`` with ``workers=N`` (default: the cores this process may use): a pool of N spawned
+  processes, each with one torch / numba / BLAS thread;
+- ``dask``: a Dask distributed cluster at ``address`` (``tcp://host:8786``), or without an
+  address a local one of ``workers`` single-threaded worker processes. The run folders must lie
+  on a file system that the workers and this process share.
+
+One progress bar per experiment counts agent-steps over all tasks (its total: every agent's
+step cap) from the ``progress.json`` that each task's run folder keeps up to date.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import contextvars
+import itertools
+import json
+import math
+import os
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from hrl_teach.errors import UserError
+from hrl_teach.experiments import store
+
+__all__ = [
+    "ENGINES",
+    "EngineSpec",
+    "Task",
+    "TaskResult",
+    "current_engine",
+    "default_workers",
+    "is_batch_invariant",
+    "plan_tasks",
+    "run_task",
+    "train_conditions",
+    "using_engine",
+]
+
+ENGINES = ("local", "dask")
+PROGRESS_FILE = "progress.json"
+PLAN_FILE = "plan.json"
+#: One thread per worker: set before torch and numba start their pools.
+SINGLE_THREAD_ENV = {
+    "OMP_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "NUMBA_NUM_THREADS": "1",
+}
+
+
+def default_workers() -> int:
+    """The cores this process may run on (its CPU affinity, e.g. a Slurm allocation), else ``os.cpu_count()``."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass(frozen=True)
+class EngineSpec:
+    """Where an experiment's tasks run: ``kind`` ``local`` or ``dask``, ``workers`` processes, a cluster ``address``."""
+
+    kind: str = "local"
+    workers: int | None = None
+    """Worker processes (``None``: :func:`default_workers`); with a Dask ``address``, the cluster decides."""
+    address: str | None = None
+    """A running Dask scheduler (``tcp://host:8786``); ``None`` starts a local cluster."""
+
+    def __post_init__(self) -> None:
+        if self.kind not in ENGINES:
+            raise UserError(f"unknown engine {self.kind!r}: choose one of {', '.join(ENGINES)}")
+        if self.workers is not None and (
+            isinstance(self.workers, bool) or not isinstance(self.workers, int) or self.workers < 1
+        ):
+            raise UserError(f"workers must be a positive whole number, got {self.workers!r}")
+        if self.address is not None and self.kind != "dask":
+            raise UserError(f"--address names a Dask scheduler; add --engine dask (got engine {self.kind!r})")
+
+    @property
+    def n_workers(self) -> int:
+        return self.workers if self.workers is not None else default_workers()
+
+
+_ENGINE: contextvars.ContextVar[EngineSpec | None] = contextvars.ContextVar("hrl_teach_engine", default=None)
+
+
+def current_engine() -> EngineSpec:
+    """The engine that :func:`train_conditions` uses when none is passed (set by :func:`using_engine`)."""
+    return _ENGINE.get() or EngineSpec()
+
+
+@contextlib.contextmanager
+def using_engine(spec: EngineSpec) -> Iterator[EngineSpec]:
+    """Run every experiment inside the ``with`` block on ``spec`` (the CLI's ``--engine``, ``--workers``)."""
+    token = _ENGINE.set(spec)
+    try:
+        yield spec
+    finally:
+        _ENGINE.reset(token)
+
+
+# --- tasks -----------------------------------------------------------------------------------------
+
+
+def _trainer_type(configs: Sequence[Any]) -> type:
+    from hrl_teach.experiments import runner
+
+    return runner._KINDS[runner._kind_of(configs)][1]
+
+
+def is_batch_invariant(configs: Sequence[Any]) -> bool:
+    """Whether these agents' trainer declares ``batch_invariant = True`` (absent: False, never split)."""
+    return bool(getattr(_trainer_type(configs), "batch_invariant", False))
+
+
+def _step_cap(config: Any) -> int | None:
+    cap = getattr(config, "step_cap", None)
+    return int(cap) if cap is not None else None
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run folder to train: agents ``first_agent …`` of ``condition``, all in lockstep."""
+
+    condition: str
+    folder: Path
+    configs: tuple[Any, ...]
+    first_agent: int = 0
+    checkpoint_every: int | None = None
+    """Lockstep steps between checkpoints; ``None``: 2 % of the step cap (a kill loses at most that)."""
+
+    @property
+    def agent_steps(self) -> int | None:
+        """Every agent's step cap added up (the task's share of the progress bar); None if an agent has none."""
+        caps = [_step_cap(c) for c in self.configs]
+        return None if any(c is None for c in caps) else sum(caps)
+
+    @property
+    def label(self) -> str:
+        return self.condition if self.folder.name == self.condition else f"{self.condition}/{self.folder.name}"
+
+
+@dataclass
+class TaskResult:
+    """What a task's run leaves: its frames (agents numbered within the task) and where it stopped."""
+
+    task: Task
+    agents: pd.DataFrame
+    episodes: pd.DataFrame
+    steps: int
+    finished: bool
+
+
+def checkpoint_cadence(configs: Sequence[Any]) -> int:
+    """2 % of the largest step cap (at least 100 steps): a kill loses at most that much of a task."""
+    caps = [c for c in (_step_cap(cfg) for cfg in configs) if c is not None]
+    return max(100, math.ceil(max(caps) / 50)) if caps else 10_000
+
+
+def _chunks(n_agents: int, n_chunks: int) -> list[tuple[int, int]]:
+    bounds = np.linspace(0, n_agents, n_chunks + 1).round().astype(int)
+    return [(int(a), int(b)) for a, b in itertools.pairwise(bounds) if b > a]
+
+
+def _saved_plan(folder: Path, n_agents: int) -> list[tuple[int, int]] | None:
+    path = folder / PLAN_FILE
+    if not path.exists():
+        return None
+    plan = store.read_json(path)
+    chunks = plan.get("chunks") if isinstance(plan, dict) else None
+    ok = (
+        isinstance(chunks, list)
+        and chunks
+        and all(isinstance(c, list) and len(c) == 2 and all(isinstance(i, int) for i in c) for c in chunks)
+        and chunks[0][0] == 0
+        and chunks[-1][1] == n_agents
+        and all(a < b for a, b in chunks)
+        and all(b == c[0] for (_, b), c in itertools.pairwise(chunks))
+    )
+    if not ok or plan.get("agents") != n_agents:
+        raise UserError(f"{path} does not split this condition's {n_agents} agents: delete {folder} to train it over")
+    return [(a, b) for a, b in chunks]
+
+
+def _chunk_counts(conditions: Sequence[Any], fixed: dict[str, int], workers: int) -> dict[str, int]:
+    """Chunks per condition: split the splittable one with the most agents per chunk until each worker has a task."""
+    counts = {c.name: fixed.get(c.name, 1) for c in conditions}
+    free = [c for c in conditions if c.name not in fixed and len(c.configs) > 1 and is_batch_invariant(c.configs)]
+    while sum(counts.values()) < workers:
+        candidates = [c for c in free if counts[c.name] < len(c.configs)]
+        if not candidates:
+            break
+        widest = max(candidates, key=lambda c: len(c.configs) / counts[c.name])
+        counts[widest.name] += 1
+    return counts
+
+
+def plan_tasks(
+    conditions: Sequence[Any], out_dir: str | Path, workers: int = 1, checkpoint_every: int | None = None
+) -> list[Task]:
+    """The tasks of ``conditions`` under ``out_dir``: a condition already started keeps its split; a new one is
+    split (if batch-invariant) so that ``workers`` processes all have work. A new split is written to plan.json."""
+    out_dir = Path(out_dir)
+    fixed: dict[str, int] = {}
+    saved: dict[str, list[tuple[int, int]]] = {}
+    for c in conditions:
+        folder = out_dir / c.name
+        if (folder / "job.json").exists():
+            fixed[c.name] = 1
+        elif (plan := _saved_plan(folder, len(c.configs))) is not None:
+            saved[c.name] = plan
+            fixed[c.name] = len(plan)
+    counts = _chunk_counts(conditions, fixed, workers)
+    tasks = []
+    for c in conditions:
+        folder = out_dir / c.name
+        chunks = saved.get(c.name) or _chunks(len(c.configs), counts[c.name])
+        if c.name not in saved and len(chunks) > 1:
+            store.check_writable(folder)
+            text = json.dumps({"agents": len(c.configs), "chunks": [list(ch) for ch in chunks]})
+            if not store.create_exclusive(folder / PLAN_FILE, text):  # another process planned it first
+                chunks = _saved_plan(folder, len(c.configs))
+        every = checkpoint_every or checkpoint_cadence(c.configs)
+        if len(chunks) == 1:
+            tasks.append(Task(c.name, folder, tuple(c.configs), 0, every))
+        else:
+            tasks.extend(
+                Task(c.name, folder / f"agents-{a}-{b - 1}", tuple(c.configs[a:b]), a, every) for a, b in chunks
+            )
+    return tasks
+
+
+# --- one task, in whichever process runs it ------------------------------------------------------------
+
+
+def _write_progress(folder: Path, steps: int, finished: bool) -> None:
+    with contextlib.suppress(OSError):
+        store.atomic_write_text(folder / PROGRESS_FILE, json.dumps({"steps": int(steps), "finished": bool(finished)}))
+
+
+def _finished_before(task: Task) -> bool:
+    """The task's progress.json says it finished (a hint: reading it back trains nothing if so)."""
+    try:
+        return bool(json.loads((task.folder / PROGRESS_FILE).read_text(encoding="utf-8")).get("finished"))
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def run_task(task: Task) -> TaskResult:
+    """Train (or resume, or read back) one task's folder; its ``progress.json`` follows the training."""
+    from hrl_teach.experiments.runner import train_resumable
+
+    out = train_resumable(
+        list(task.configs),
+        task.folder,
+        checkpoint_every=task.checkpoint_every or checkpoint_cadence(task.configs),
+        progress=False,
+        on_progress=lambda steps, finished: _write_progress(task.folder, steps, finished),
+    )
+    _write_progress(task.folder, out.steps, out.finished)
+    return TaskResult(task, out.agents, out.episodes, out.steps, out.finished)
+
+
+def single_thread_worker() -> None:
+    """Make this process compute on one thread (torch, numba, BLAS): the engine's workers, before any task."""
+    os.environ.update(SINGLE_THREAD_ENV)
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _pool_worker_start(parent: int) -> None:
+    """A local pool worker: one thread, and gone as soon as its parent is (a killed run leaves no orphan training)."""
+    single_thread_worker()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="hrl-teach-parent-watch").start()
+
+
+def _dask_task(task: Task) -> TaskResult:
+    single_thread_worker()
+    return run_task(task)
+
+
+# --- executors ----------------------------------------------------------------------------------------
+
+
+class _Serial:
+    """The tasks one after another, here (workers=1)."""
+
+    def run(self, tasks: Sequence[Task]) -> list[TaskResult]:
+        return [run_task(task) for task in tasks]
+
+    def close(self, *, cancel: bool = False) -> None:
+        pass
+
+
+class _LocalPool:
+    """A pool of spawned single-threaded processes on this machine."""
+
+    def __init__(self, workers: int) -> None:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        self.pool = ProcessPoolExecutor(
+            max_workers=workers,
+            mp_context=multiprocessing.get_context("spawn"),
+            initializer=_pool_worker_start,
+            initargs=(os.getpid(),),
+        )
+
+    def run(self, tasks: Sequence[Task]) -> list[TaskResult]:
+        from concurrent.futures import FIRST_EXCEPTION, wait
+
+        saved = {k: os.environ.get(k) for k in SINGLE_THREAD_ENV}
+        os.environ.update(SINGLE_THREAD_ENV)  # inherited by the processes spawned now, before they import torch
+        try:
+            futures = [self.pool.submit(run_task, task) for task in tasks]
+        finally:
+            for key, value in saved.items():
+                if value is None:
+                    os.environ.pop(key, None)
+                else:
+                    os.environ[key] = value
+        wait(futures, return_when=FIRST_EXCEPTION)
+        return [f.result() for f in futures]  # the first failure, if any, is raised here
+
+    def close(self, *, cancel: bool = False) -> None:
+        processes = list((getattr(self.pool, "_processes", None) or {}).values()) if cancel else []
+        self.pool.shutdown(wait=not cancel, cancel_futures=cancel)
+        for process in processes:  # running tasks stop at their last checkpoint
+            with contextlib.suppress(Exception):
+                process.kill()
+
+
+class _Dask:
+    """A Dask distributed cluster: the one at ``address``, or a local one started (and stopped) here."""
+
+    def __init__(self, address: str | None, workers: int) -> None:
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise UserError(
+                "--engine dask needs Dask distributed: pip install 'hrl_teach[cluster]' (or pip install distributed)"
+            ) from None
+        self.cluster = None
+        if address is None:
+            self.cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                env=dict(SINGLE_THREAD_ENV),
+            )
+            address = self.cluster.scheduler_address
+        try:
+            self.client = Client(address, timeout="30s")
+        except OSError as exc:
+            if self.cluster is not None:
+                self.cluster.close()
+            raise UserError(
+                f"cannot reach the Dask scheduler at {address} ({exc}): start it (dask scheduler) or fix --address"
+            ) from None
+
+    def slots(self, workers: int | None) -> int:
+        """Tasks the cluster runs at once: its worker threads (``workers`` if given, for a cluster still filling)."""
+        if workers is not None:
+            return workers
+        return max(1, sum(self.client.nthreads().values()))
+
+    def run(self, tasks: Sequence[Task]) -> list[TaskResult]:
+        from distributed import wait
+
+        futures = [
+            self.client.submit(_dask_task, task, pure=False, key=f"hrl-teach-{task.label}-{os.urandom(4).hex()}")
+            for task in tasks
+        ]
+        pending = set(futures)
+        while pending:  # stop at the first failure (Dask's wait has no FIRST_EXCEPTION)
+            done, pending = wait(pending, return_when="FIRST_COMPLETED")
+            for future in done:
+                if future.status == "error":
+                    future.result()  # raises the task's exception here
+        return [f.result() for f in futures]
+
+    def close(self, *, cancel: bool = False) -> None:
+        self.client.close()
+        if self.cluster is not None:
+            self.cluster.close()
+
+
+def _local_executor(workers: int, n_tasks: int) -> _Serial | _LocalPool:
+    workers = min(workers, n_tasks)
+    return _Serial() if workers <= 1 else _LocalPool(workers)
+
+
+# --- progress over all tasks -----------------------------------------------------------------------------
+
+
+class _Progress:
+    """One tqdm bar over the agent-steps of every task, read from their progress.json files every half second."""
+
+    def __init__(self, tasks: Sequence[Task], desc: str, enabled: bool) -> None:
+        self.tasks = list(tasks)
+        self.bar = None
+        self.stop = threading.Event()
+        totals = [t.agent_steps for t in self.tasks]
+        if not enabled:
+            return
+        from tqdm.auto import tqdm
+
+        total = None if any(t is None for t in totals) else sum(totals)
+        self.bar = tqdm(total=total, initial=self._done(), unit="step", unit_scale=True, desc=desc, smoothing=0.05)
+        self.thread = threading.Thread(target=self._watch, daemon=True, name="hrl-teach-progress")
+        self.thread.start()
+
+    def _done(self) -> int:
+        done = 0
+        for task in self.tasks:
+            with contextlib.suppress(OSError, ValueError, UserError):
+                saved = json.loads((task.folder / PROGRESS_FILE).read_text(encoding="utf-8"))
+                total = task.agent_steps
+                steps = int(saved["steps"]) * len(task.configs)
+                done += total if saved.get("finished") and total is not None else min(steps, total or steps)
+        return done
+
+    def _watch(self) -> None:
+        while not self.stop.wait(0.5):
+            self.refresh()
+
+    def refresh(self) -> None:
+        if self.bar is not None:
+            done = self._done()
+            if done != self.bar.n:
+                self.bar.update(done - self.bar.n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.stop.set()
+            self.thread.join()
+            self.refresh()
+            self.bar.close()
+
+
+# --- a whole experiment ------------------------------------------------------------------------------------
+
+
+@dataclass
+class ConditionResult:
+    """A condition's frames as if trained in one batch (agents numbered within the condition)."""
+
+    agents: pd.DataFrame
+    episodes: pd.DataFrame
+
+
+def _by_agent(frame: pd.DataFrame) -> pd.DataFrame:
+    """Rows grouped by agent, each agent's in their order (a batch's records interleave its agents)."""
+    if "agent" not in frame.columns or frame.empty:
+        return frame.reset_index(drop=True)
+    return frame.sort_values("agent", kind="stable").reset_index(drop=True)
+
+
+def _renumbered(frame: pd.DataFrame, first_agent: int) -> pd.DataFrame:
+    if first_agent and "agent" in frame.columns:
+        frame = frame.copy()
+        frame["agent"] = frame["agent"] + first_agent
+    return frame
+
+
+def _merge_maps(results: Sequence[TaskResult], folder: Path) -> None:
+    """maps.npz of the chunks as one: arrays equal in every chunk kept once, the others joined along agents."""
+    paths = [r.task.folder / "maps.npz" for r in results]
+    if not all(p.exists() for p in paths):
+        return
+    loaded = [dict(np.load(p, allow_pickle=False)) for p in paths]
+    merged = {}
+    for key in loaded[0]:
+        arrays = [m[key] for m in loaded]
+        same = all(a.shape == arrays[0].shape and np.array_equal(a, arrays[0]) for a in arrays)
+        merged[key] = arrays[0] if same else np.concatenate(arrays, axis=0)
+
+    def write(path: Path) -> None:
+        with open(path, "wb") as handle:
+            np.savez_compressed(handle, **merged)
+
+    store.atomic_write(folder / "maps.npz", write)
+
+
+def _merge_condition(results: Sequence[TaskResult], folder: Path) -> ConditionResult:
+    results = sorted(results, key=lambda r: r.task.first_agent)
+    agents = pd.concat([_renumbered(r.agents, r.task.first_agent) for r in results], ignore_index=True)
+    episodes = pd.concat([_renumbered(_by_agent(r.episodes), r.task.first_agent) for r in results], ignore_index=True)
+    if len(results) > 1:  # the chunks merged, beside them, as one unsplit folder would hold them
+        store.write_csv(folder / "episodes.csv", episodes)
+        store.write_csv(folder / "agents.csv", agents)
+        _merge_maps(results, folder)
+    return ConditionResult(_by_agent(agents), episodes)
+
+
+def train_conditions(
+    conditions: Sequence[Any],
+    out_dir: str | Path,
+    *,
+    progress: bool = True,
+    checkpoint_every: int | None = None,
+    engine: EngineSpec | None = None,
+    desc: str | None = None,
+) -> list[ConditionResult]:
+    """Train every condition into ``out_dir/<name>`` on ``engine`` (default :func:`current_engine`), resuming any
+    that were interrupted; one result per condition, in order, the same whatever the engine and the split."""
+    names = [c.name for c in conditions]
+    if len(set(names)) != len(names):
+        raise UserError(f"condition names must differ, got {names}")
+    engine = engine or current_engine()
+    out_dir = store.check_writable(out_dir)
+    store.record_environment(out_dir)
+    executor: Any = _Dask(engine.address, engine.n_workers) if engine.kind == "dask" else None
+    bar = None
+    cancel = True
+    try:
+        slots = engine.n_workers if executor is None else executor.slots(engine.workers)
+        tasks = plan_tasks(conditions, out_dir, slots, checkpoint_every)
+        done = [i for i, t in enumerate(tasks) if _finished_before(t)]  # read back here: no worker needed
+        order = sorted(set(range(len(tasks))) - set(done), key=lambda i: -(tasks[i].agent_steps or 0))  # longest 1st
+        executor = executor or _local_executor(slots, len(order))
+        bar = _Progress(tasks, desc or out_dir.name, progress)
+        results = dict(zip(order, executor.run([tasks[i] for i in order]), strict=True)) if order else {}
+        results.update({i: run_task(tasks[i]) for i in done})
+        cancel = False
+    finally:
+        if executor is not None:
+            executor.close(cancel=cancel)
+        if bar is not None:
+            bar.close()
+    merged = []
+    for c in conditions:
+        mine = [results[i] for i, t in enumerate(tasks) if t.condition == c.name]
+        merged.append(_merge_condition(mine, out_dir / c.name))
+    return merged

@@ -1,0 +1,294 @@
+"""The experiment engine: tasks split only where sound, the same bytes serially, on a pool and on a Dask cluster,
+exclusive folders, and runs killed at random moments that end as if never killed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from hrl_teach.deep import OptionCriticTrainer, PPOConfig, PPOTrainer, preset
+from hrl_teach.errors import UserError
+from hrl_teach.experiments import engine, store
+from hrl_teach.experiments.base import Condition, run_conditions
+
+OC = Condition(
+    "oc",
+    [preset("paper", maze="one_room_small_obstacles", seed=s, step_cap=600, max_episode_steps=100) for s in (0, 1, 2)],
+    {"algorithm": "OC"},
+)
+PPO = Condition(
+    "ppo",
+    [
+        PPOConfig(
+            maze="one_room_large_obstacle",
+            hidden=(16, 16),
+            n_steps=64,
+            batch_size=16,
+            n_epochs=2,
+            max_episode_steps=25,
+            learning_rate=1e-3,
+            seed=s,
+            step_cap=640,
+        )
+        for s in (0, 1)
+    ],
+    {"algorithm": "PPO"},
+)
+CONDITIONS = [OC, PPO]
+EVERY = 150  # lockstep steps between checkpoints in these tiny runs
+FILES = ("agents.csv", "episodes.csv")
+
+
+@pytest.fixture
+def oc_splits(monkeypatch):
+    """Option-Critic declared batch-invariant for these tests (whatever it declares today), PPO not."""
+    monkeypatch.setattr(OptionCriticTrainer, "batch_invariant", True, raising=False)
+    monkeypatch.setattr(PPOTrainer, "batch_invariant", False, raising=False)
+
+
+def _run(out: Path, spec: engine.EngineSpec) -> tuple[pd.DataFrame, pd.DataFrame]:
+    agents, episodes = run_conditions(CONDITIONS, out, progress=False, checkpoint_every=EVERY, engine=spec)
+    store.write_csv(out / "agents.csv", agents)
+    store.write_csv(out / "episodes.csv", episodes)
+    return agents, episodes
+
+
+def _files(out: Path) -> dict[str, bytes]:
+    names = [Path(c.name) / f for c in CONDITIONS for f in FILES] + [Path(f) for f in FILES]
+    return {str(n): (out / n).read_bytes() for n in names}
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    """The reference: every condition as one task, one after another in this process."""
+    out = tmp_path_factory.mktemp("serial")
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(OptionCriticTrainer, "batch_invariant", True, raising=False)
+        _run(out, engine.EngineSpec("local", workers=1))
+    return out
+
+
+# --- what is split ---------------------------------------------------------------------------------------
+
+
+def test_a_trainer_declares_batch_invariance_and_only_those_conditions_are_split(tmp_path, monkeypatch):
+    class Undeclared:
+        pass
+
+    assert getattr(Undeclared, "batch_invariant", False) is False  # the engine's default for a trainer
+    for trainer in (OptionCriticTrainer, PPOTrainer):
+        assert engine.is_batch_invariant(OC.configs if trainer is OptionCriticTrainer else PPO.configs) is bool(
+            getattr(trainer, "batch_invariant", False)
+        )
+    monkeypatch.setattr(OptionCriticTrainer, "batch_invariant", True, raising=False)
+    monkeypatch.setattr(PPOTrainer, "batch_invariant", False, raising=False)
+    tasks = engine.plan_tasks(CONDITIONS, tmp_path / "a", workers=5)  # at most one chunk per agent
+    assert [(t.label, t.first_agent, len(t.configs)) for t in tasks] == [
+        ("oc/agents-0-0", 0, 1),
+        ("oc/agents-1-1", 1, 1),
+        ("oc/agents-2-2", 2, 1),
+        ("ppo", 0, 2),
+    ]
+    assert json.loads((tmp_path / "a" / "oc" / "plan.json").read_text())["chunks"] == [[0, 1], [1, 2], [2, 3]]
+    assert [t.label for t in engine.plan_tasks(CONDITIONS, tmp_path / "b", workers=2)] == ["oc", "ppo"]  # enough
+    three = engine.plan_tasks(CONDITIONS, tmp_path / "b3", workers=3)
+    assert [t.label for t in three] == ["oc/agents-0-1", "oc/agents-2-2", "ppo"]
+    assert [t.label for t in engine.plan_tasks([OC], tmp_path / "c", workers=2)] == ["oc/agents-0-1", "oc/agents-2-2"]
+    # a condition keeps the split it was started with, whatever --workers says now
+    assert [t.label for t in engine.plan_tasks([OC], tmp_path / "c", workers=1)] == ["oc/agents-0-1", "oc/agents-2-2"]
+    (tmp_path / "d" / "oc").mkdir(parents=True)
+    (tmp_path / "d" / "oc" / "job.json").write_text("{}")  # started unsplit (a serial run): stays one task
+    assert [t.label for t in engine.plan_tasks([OC], tmp_path / "d", workers=3)] == ["oc"]
+    monkeypatch.setattr(OptionCriticTrainer, "batch_invariant", False)
+    assert [t.label for t in engine.plan_tasks([OC], tmp_path / "e", workers=3)] == ["oc"]
+    (tmp_path / "c" / "oc" / "plan.json").write_text(json.dumps({"agents": 3, "chunks": [[0, 2]]}))
+    with pytest.raises(UserError, match=r"plan.json does not split this condition's 3 agents: delete"):
+        engine.plan_tasks([OC], tmp_path / "c", workers=2)
+
+
+def test_checkpoints_come_every_two_percent_of_the_cap():
+    assert engine.checkpoint_cadence(OC.configs) == 100  # at least 100 steps
+    assert engine.checkpoint_cadence([preset("paper", step_cap=40_000)]) == 800
+    assert engine.checkpoint_cadence([preset("paper", step_cap=500_000)]) == 10_000
+    assert all(t.checkpoint_every == 100 for t in engine.plan_tasks([OC], "/nonexistent/never-written", workers=1))
+
+
+def test_engine_choices_are_checked_in_one_line():
+    assert engine.EngineSpec().n_workers == engine.default_workers() >= 1
+    with pytest.raises(UserError, match="unknown engine 'ray': choose one of local, dask"):
+        engine.EngineSpec("ray")
+    with pytest.raises(UserError, match="workers must be a positive whole number"):
+        engine.EngineSpec(workers=0)
+    with pytest.raises(UserError, match="add --engine dask"):
+        engine.EngineSpec("local", address="tcp://127.0.0.1:8786")
+    with engine.using_engine(engine.EngineSpec("dask", workers=3)):
+        assert engine.current_engine() == engine.EngineSpec("dask", workers=3)
+    assert engine.current_engine() == engine.EngineSpec()
+
+
+# --- the same bytes whatever runs it --------------------------------------------------------------------------
+
+
+def test_a_local_pool_gives_the_bytes_of_a_serial_run(serial, tmp_path, oc_splits):
+    _run(tmp_path, engine.EngineSpec("local", workers=3))  # Option-Critic in two chunks, PPO whole
+    assert (tmp_path / "oc" / "plan.json").exists() and (tmp_path / "oc" / "agents-0-1" / "checkpoint.pt").exists()
+    assert not (serial / "oc" / "plan.json").exists()
+    assert _files(tmp_path) == _files(serial)
+    split, whole = np.load(tmp_path / "oc" / "maps.npz"), np.load(serial / "oc" / "maps.npz")
+    assert set(split.files) == set(whole.files)
+    for key in whole.files:
+        np.testing.assert_array_equal(split[key], whole[key])
+    for folder in (tmp_path, tmp_path / "oc" / "agents-0-1", tmp_path / "ppo"):
+        (run,) = json.loads((folder / store.ENVIRONMENT_FILE).read_text())["runs"]
+        assert run["torch"] and run["numpy"] == np.__version__ and run["cpu"]
+    progress = json.loads((tmp_path / "oc" / "agents-2-2" / engine.PROGRESS_FILE).read_text())
+    assert progress["finished"] and progress["steps"] > 0
+
+
+def test_a_real_dask_cluster_gives_the_bytes_of_a_serial_run(serial, tmp_path, oc_splits):
+    pytest.importorskip("distributed")
+    (tmp_path / "oc").mkdir()
+    (tmp_path / "oc" / "plan.json").write_text(json.dumps({"agents": 3, "chunks": [[0, 2], [2, 3]]}))  # a split kept
+    _run(tmp_path, engine.EngineSpec("dask", workers=2))  # a LocalCluster of 2 single-threaded processes
+    assert (tmp_path / "oc" / "agents-2-2" / "checkpoint.pt").exists()
+    assert _files(tmp_path) == _files(serial)
+
+
+def test_a_finished_experiment_is_read_back_not_retrained(serial):
+    stamps = {p: p.stat().st_mtime_ns for p in serial.rglob("checkpoint.pt")}
+    agents, _ = run_conditions(CONDITIONS, serial, progress=False, checkpoint_every=EVERY, engine=engine.EngineSpec())
+    assert {p: p.stat().st_mtime_ns for p in stamps} == stamps
+    pd.testing.assert_frame_equal(agents, pd.read_csv(serial / "agents.csv"), check_dtype=False)
+
+
+def test_episodes_reach_the_csv_as_training_goes_and_one_bar_counts_every_task(tmp_path):
+    from hrl_teach.experiments.runner import train_resumable
+
+    seen = []
+
+    def check(steps, finished):
+        rows = pd.read_csv(tmp_path / "run" / "episodes.csv")
+        seen.append((steps, len(rows)))
+
+    out = train_resumable(list(OC.configs), tmp_path / "run", checkpoint_every=EVERY, progress=False, on_progress=check)
+    assert len(seen) >= 4 and [s for s, _ in seen] == sorted(s for s, _ in seen)
+    counts = [n for _, n in seen]
+    assert counts == sorted(counts) and 0 < counts[1] and counts[-1] == len(out.episodes)  # curves before the end
+    final = pd.read_csv(tmp_path / "run" / "episodes.csv")
+    assert final["agent"].is_monotonic_increasing  # rewritten whole at the end, agent by agent
+
+    tasks = engine.plan_tasks(CONDITIONS, tmp_path / "exp", workers=1, checkpoint_every=EVERY)
+    bar = engine._Progress(tasks, "exp", enabled=False)
+    assert bar._done() == 0 and [t.agent_steps for t in tasks] == [3 * 600, 2 * 640]
+    tasks[0].folder.mkdir(parents=True)
+    store.atomic_write_text(tasks[0].folder / engine.PROGRESS_FILE, json.dumps({"steps": 100, "finished": False}))
+    assert bar._done() == 300  # 100 lockstep steps of 3 agents
+    store.atomic_write_text(tasks[0].folder / engine.PROGRESS_FILE, json.dumps({"steps": 450, "finished": True}))
+    assert bar._done() == 1800  # a finished task counts its whole share (agents that stopped early)
+
+
+# --- a store that survives -------------------------------------------------------------------------------------
+
+_EXPERIMENT = textwrap.dedent(
+    """
+    import sys
+    sys.path.insert(0, {tests!r})
+    from hrl_teach.deep import OptionCriticTrainer
+    from hrl_teach.experiments import engine
+    from hrl_teach.errors import UserError
+    import test_engine as t
+
+    OptionCriticTrainer.batch_invariant = True
+    try:
+        t._run(__import__("pathlib").Path(sys.argv[1]), engine.EngineSpec("local", workers=int(sys.argv[2])))
+    except UserError as exc:
+        print(f"error: {{exc}}", file=sys.stderr)
+        sys.exit(2)
+    """
+).format(tests=str(Path(__file__).parent))
+
+
+def _start(out: Path, workers: int = 1) -> subprocess.Popen:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    return subprocess.Popen(
+        [sys.executable, "-c", _EXPERIMENT, str(out), str(workers)],
+        env=env,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group: a kill takes its workers too
+    )
+
+
+def test_a_second_process_on_a_task_being_trained_is_refused_in_one_line(tmp_path):
+    (tmp_path / "oc").mkdir()
+    with store.claim(tmp_path / "oc"):  # this process trains the Option-Critic task, as far as the other can tell
+        other = _start(tmp_path)
+        _, err = other.communicate(timeout=600)
+    assert other.returncode == 2, err
+    (line,) = err.strip().splitlines()
+    assert f"oc is being trained by pid {os.getpid()}" in line and "wait for that run to finish" in line
+    assert not (tmp_path / "oc" / "checkpoint.pt").exists()  # refused before touching the folder
+    other = _start(tmp_path)  # the claim released: the same command trains
+    _, err = other.communicate(timeout=600)
+    assert other.returncode == 0, err
+
+
+def _training_started(out: Path, since: float) -> bool:
+    """A task claimed its folder after ``since`` (claiming rewrites claim.lock)."""
+    return any(p.stat().st_mtime >= since for p in out.rglob(store.CLAIM_FILE))
+
+
+@pytest.mark.parametrize(("seed", "workers"), [(0, 1), (1, 2)])
+def test_runs_killed_at_random_moments_end_with_the_bytes_of_an_uninterrupted_run(serial, tmp_path, seed, workers):
+    delays = np.random.default_rng(seed).uniform(0.5, 8.0, size=3)  # seconds after training began
+    kills = 0
+    for delay in delays:
+        since = time.time() - 1.0  # file times can lag the clock a little
+        proc = _start(tmp_path, workers)
+        while proc.poll() is None and not _training_started(tmp_path, since):
+            time.sleep(0.05)
+        try:
+            proc.wait(timeout=delay)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)  # the whole job, mid-step or mid-write
+            proc.wait()
+            kills += 1
+    proc = _start(tmp_path, workers)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode == 0, err
+    assert kills >= 1
+    assert _files(tmp_path) == _files(serial)
+    assert not list(tmp_path.rglob("*.partial"))
+
+
+def test_the_cli_passes_workers_engine_and_address_through(tmp_path, monkeypatch, capsys):
+    from hrl_teach.cli import main
+
+    seen = []
+
+    def record(*args, **kwargs):
+        seen.append(engine.current_engine())
+        raise UserError("stop here")
+
+    monkeypatch.setattr(engine, "train_conditions", record)
+    args = ["experiment", "4", "--seeds", "0", "--step-cap", "300", "--out", str(tmp_path), "--quiet"]
+    assert main([*args, "--engine", "dask", "--workers", "3", "--address", "tcp://127.0.0.1:1"]) == 2
+    assert main([*args, "--workers", "2"]) == 2
+    assert seen == [engine.EngineSpec("dask", 3, "tcp://127.0.0.1:1"), engine.EngineSpec("local", 2)]
+    capsys.readouterr()
+    assert main([*args, "--address", "tcp://127.0.0.1:1"]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "--address names a Dask scheduler; add --engine dask" in line
+    with pytest.raises(SystemExit) as exit_:
+        main([*args, "--engine", "ray"])
+    assert exit_.value.code == 2
