@@ -39,6 +39,7 @@ from hrl_teach.deep.oc_backend import Act, AgentCoefficients, LearnRows
 from hrl_teach.deep.rmsprop import StackedRMSprop, rmsprop_step, rmsprop_touched_rows
 
 __all__ = [
+    "KernelCoefficients",
     "NetArrays",
     "NumbaBackend",
     "OptimiserArrays",
@@ -88,6 +89,16 @@ class OptimiserArrays(NamedTuple):
     """``(K, dim, h1)`` running averages of ``w1``, brought up to date lazily."""
     w1_last: np.ndarray
     """``(K, dim)`` int64 update number at which each row of ``w1`` was last brought up to date."""
+
+
+class KernelCoefficients(NamedTuple):
+    """The per-agent coefficients the learn kernel reads, ``(K,)`` float64 each (from :class:`AgentCoefficients`)."""
+
+    gamma: np.ndarray
+    xi: np.ndarray
+    entropy_reg: np.ndarray
+    temperature: np.ndarray
+    learning_rate: np.ndarray
 
 
 class Switches(NamedTuple):
@@ -487,8 +498,8 @@ def learn_kernel(net, target, opt, coef, epsilon, rows, sw, s):
     """One RMSprop step of K agents on actor (row 0) + critic (rows 1.., on critic steps) losses.
 
     ``net``/``target`` :class:`NetArrays`, ``opt`` :class:`OptimiserArrays`, ``coef``
-    :class:`~hrl_teach.deep.oc_backend.AgentCoefficients`, ``epsilon (K,)`` this step's ε,
-    ``rows`` :class:`~hrl_teach.deep.oc_backend.LearnRows`, ``sw`` :class:`Switches`, ``s``
+    :class:`KernelCoefficients`, ``epsilon (K,)`` this step's ε, ``rows``
+    :class:`~hrl_teach.deep.oc_backend.LearnRows`, ``sw`` :class:`Switches`, ``s``
     :class:`Scratch`. Per agent, in the order of the step: targets, actor, critic, RMSprop.
     jit-compiled by Numba.
     """
@@ -508,6 +519,23 @@ def learn_kernel(net, target, opt, coef, epsilon, rows, sw, s):
         if sw.critic:
             _critic(net, rows, k, s)
         _rmsprop_agent(net, opt, coef, rows, sw, k, s)
+
+
+@njit(cache=True, error_model="numpy")
+def _learn_boundary(
+    net, target, opt, coef, epsilon, x0_idx, x0_val, x0_count, xb_idx, xb_val, xb_count, xn_idx, xn_val, xn_count,
+    option, action, reward, alive, fixed_beta, learned, critic, at_next, expected, baseline, w1_update, alpha, eps, s,
+):  # fmt: skip
+    """:func:`learn_kernel` with the step's rows and switches passed as arrays and numbers.
+
+    Numba types a NamedTuple argument in Python, element by element, on every call (about a
+    microsecond and a half per array), and an array argument in C: so the data that changes
+    every step crosses into compiled code as plain arguments and is bundled here.
+    """
+    x0, xb = SparseRows(x0_idx, x0_val, x0_count), SparseRows(xb_idx, xb_val, xb_count)
+    rows = LearnRows(x0, xb, SparseRows(xn_idx, xn_val, xn_count), option, action, reward, alive, fixed_beta)
+    sw = Switches(learned, critic, at_next, expected, baseline, w1_update, alpha, eps)
+    learn_kernel(net, target, opt, coef, epsilon, rows, sw, s)
 
 
 # ===================================================================== the backend
@@ -532,6 +560,7 @@ class NumbaBackend:
             return NetArrays(*[t.detach().numpy() for t in p[:8]], wb, bb)
 
         self.params, self.optimiser, self.coef = params, optimiser, coef
+        self.kernel_coef = KernelCoefficients(*(getattr(coef, name) for name in KernelCoefficients._fields))
         self.net, self.target = net_arrays(params), net_arrays(target)
         avgs = [v.numpy() for v in optimiser.square_avg]
         if params.wb is None:
@@ -555,16 +584,12 @@ class NumbaBackend:
         learned = self.params.wb is not None
         if critic or learned:
             self.optimiser.w1_updates += 1
-        sw = Switches(
-            learned=learned,
-            critic=bool(critic),
-            at_next=cfg.termination_state == "s_next",
-            expected=cfg.option_value == "expected",
-            baseline=bool(cfg.policy_baseline),
-            w1_update=int(self.optimiser.w1_updates),
-            alpha=float(cfg.rmsprop_alpha),
-            eps=float(cfg.rmsprop_eps),
-        )
-        learn_kernel(
-            self.net, self.target, self.opt, self.coef, np.asarray(epsilon, dtype=np.float64), rows, sw, self.scratch
-        )
+        x0, xb, xn = rows.x0, rows.xb, rows.xn
+        _learn_boundary(
+            self.net, self.target, self.opt, self.kernel_coef, np.asarray(epsilon, dtype=np.float64),
+            x0.idx, x0.val, x0.count, xb.idx, xb.val, xb.count, xn.idx, xn.val, xn.count,
+            rows.option, rows.action, rows.reward, rows.alive, rows.fixed_beta,
+            learned, bool(critic), cfg.termination_state == "s_next", cfg.option_value == "expected",
+            bool(cfg.policy_baseline), int(self.optimiser.w1_updates), float(cfg.rmsprop_alpha), float(cfg.rmsprop_eps),
+            self.scratch,
+        )  # fmt: skip
