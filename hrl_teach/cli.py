@@ -497,6 +497,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             overrides["step_cap"] = args.step_cap
         if overrides:
             scale = replace(scale, name=f"{scale.name}-custom", **overrides)
+        scale = replace(scale, preset=args.preset, step_length=args.step_length)
         spec = EngineSpec(args.engine, args.workers, args.address)
     except (TypeError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -514,7 +515,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             if args.fresh and folder.exists():
                 shutil.rmtree(folder)
             print(
-                f"\nExperiment {number}: {EXPERIMENTS[number][1]} ({scale.name}: {len(scale.seeds)} seeds, "
+                f"\nExperiment {number}: {EXPERIMENTS[number][1]} ({scale.tag}: {len(scale.seeds)} seeds, "
                 f"cap {scale.step_cap:,} steps) → {folder}",
                 flush=True,
             )
@@ -523,7 +524,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             except FileExistsError as exc:
                 print(f"error: {exc}", file=sys.stderr)
                 return 2
-            if scale.name == "paper" and not args.out:  # the paper's scale: also the checkout's figures/
+            if scale.tag == "paper" and not args.out:  # the paper's scale and preset: also the checkout's figures/
                 default_figures_dir().mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(result.path, default_figures_dir() / f"{module.NAME}.png")
             print(result.paper_table.to_string(index=False))
@@ -609,6 +610,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--runs", type=_positive_int, help="seeds 0 … N−1 per condition (the paper ran 20 for experiment 2; default 5)"
     )
     experiment.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
+    experiment.add_argument(
+        "--preset",
+        default="default",
+        help="default (the paper's text) or fairis (what the authors' code did: docs/paper_setup.md §10); "
+        "results go to <experiment>-<scale>-fairis/",
+    )
+    experiment.add_argument(
+        "--step-length", type=float, help="metres of one robot move for every agent (default: the preset's, 0.5/0.42)"
+    )
     experiment.add_argument("--out", help="results root (default: the checkout's results/)")
     experiment.add_argument("--fresh", action="store_true", help="start over: delete the experiment's folder first")
     experiment.add_argument("--quiet", action="store_true", help="no progress bars")

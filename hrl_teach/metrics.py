@@ -8,7 +8,19 @@
   threshold; PPO: stop when the last ``window`` (20) episodes were all under the
   threshold. Either way stop at the step cap (the paper: 500,000; the code: 350,000).
 * **Average option length**: the mean duration, in steps, of the options completed in an
-  episode.
+  episode (:func:`mean_option_length`).
+
+Two counting conventions of the authors' code differ from the text (docs/paper_setup.md §10);
+each is a switch here, default the text's:
+
+* ``counting="points"`` (:class:`OptionCriticStopping`): the code compared path *points*
+  (steps + 1) with the threshold and counted the best episode itself as the first of the
+  ``patience`` episodes. With threshold 50 and patience 21: the best must be ≤ 48 steps, an
+  episode of ≥ 50 steps resets the count, and the rule fires on the 20th episode after the
+  best (``"steps"``: best ≤ 49, ≥ 51 resets, the 21st after the best).
+* ``measure="logged"`` (:func:`mean_option_length`): the code's logger took ``np.mean`` over a
+  list of durations that starts with a 0, so m completed options of mean d score m·d/(m + 1)
+  and an episode without a completed option scores 0 (``"completed"``: d, and NaN).
 
 The rules are small state machines fed one episode at a time (``update``), so a batched
 trainer keeps one per agent; :func:`convergence_time` applies a rule to a finished list of
@@ -17,17 +29,41 @@ episode lengths.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from hrl_teach.errors import UserError
+
 __all__ = [
+    "COUNTINGS",
+    "OPTION_LENGTH_MEASURES",
     "OptionCriticStopping",
     "PPOStopping",
     "convergence_time",
+    "mean_option_length",
     "option_durations",
+    "path_length",
 ]
+
+COUNTINGS = ("steps", "points")
+"""How a path is counted: its steps (the paper's text) or its points, steps + 1 (the authors' code, §10)."""
+
+OPTION_LENGTH_MEASURES = ("completed", "logged")
+"""An episode's average option length: of its completed options (the text) or as the authors logged it (§10)."""
+
+
+def _check_choice(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise UserError(f"{name} must be one of {list(allowed)}, got {value!r}")
+
+
+def path_length(steps: float, counting: str = "steps") -> float:
+    """A path of ``steps`` steps as reported: ``steps`` (``"steps"``) or ``steps + 1`` points (``"points"``, §10)."""
+    _check_choice("counting", counting, COUNTINGS)
+    return steps + 1 if counting == "points" else steps
 
 
 @dataclass
@@ -68,12 +104,28 @@ class OptionCriticStopping(_StoppingRule):
 
     patience: int = 21
     """Consecutive episodes that neither improve the best path nor exceed ``threshold``."""
+    counting: str = "steps"
+    """``"steps"``: compare episode lengths with ``threshold``, and count ``patience`` episodes after the best
+    (the paper's text). ``"points"``: compare steps + 1, and count the best episode itself as the first of the
+    ``patience`` (the authors' code, §10): best ≤ 48 steps, ≥ 50 resets, fires on the 20th episode after it."""
     quiet_episodes: int = field(default=0, init=False)
+
+    def __post_init__(self) -> None:
+        _check_choice("counting", self.counting, COUNTINGS)
 
     def update(self, episode_length: int) -> bool:
         """Record an episode of ``episode_length`` steps; True when training should stop."""
         if self.stopped:
             return True
+        if self.counting == "points":
+            points = int(episode_length) + 1
+            if self._record(episode_length):
+                self.quiet_episodes = 1  # the best episode is the first of the count
+            elif points > self.threshold:
+                self.quiet_episodes = 0
+            else:
+                self.quiet_episodes += 1
+            return self._finish(self.best + 1 < self.threshold and self.quiet_episodes >= self.patience)
         if self._record(episode_length) or episode_length > self.threshold:
             self.quiet_episodes = 0
         else:
@@ -143,3 +195,17 @@ def option_durations(
     if not (unfinished or last_completes):
         durations.pop()  # the option the episode's end cut off
     return np.asarray(durations, dtype=np.int64)
+
+
+def mean_option_length(durations: Sequence[int] | np.ndarray, measure: str = "completed") -> float:
+    """One episode's average option length from the durations of its completed options (:func:`option_durations`).
+
+    ``"completed"`` (the paper's text, spec §8): their mean, NaN when none completed (left out
+    of averages). ``"logged"`` (the authors' logger, docs/paper_setup.md §10): ``np.mean`` of
+    ``[0, d_1, …, d_m]``, i.e. m·d̄/(m + 1), and 0 for an episode with none.
+    """
+    _check_choice("measure", measure, OPTION_LENGTH_MEASURES)
+    durations = np.asarray(durations, dtype=np.float64)
+    if measure == "logged":
+        return float(np.mean(np.concatenate([[0.0], durations])))
+    return float(durations.mean()) if durations.size else math.nan

@@ -372,7 +372,7 @@ def test_config_validation():
         OptionCriticConfig(maze=SMALL, termination="handset")
     with pytest.raises(ValueError, match="share 'maze'"):
         OptionCriticTrainer([preset(maze=SMALL), preset(maze="four_rooms")])
-    assert preset("fairis").reward == "fairis" and preset("fairis").step_cap == 350_000
+    assert preset("fairis").reward == "fairis" and preset("fairis", termination="handset").cap == 350_000
 
 
 def test_learning_beats_a_random_policy_on_the_large_obstacle():

@@ -17,6 +17,28 @@ switch                     default (authors)   alternative (Bacon et al. 2017)
                            uses g − Q_Ω(s, ω)
 =========================  ==================  =====================================================
 
+The authors' code also counted and ran differently from the paper's text (docs/paper_setup.md
+§8, §10). Each difference is a switch; the default is the text's (today's behaviour bit for bit),
+the preset ``fairis`` sets the code's:
+
+==========================  ======================  =============================================
+switch                      default (paper's text)  ``fairis`` (the authors' code)
+==========================  ======================  =============================================
+``reward``                  ``"paper"``             ``"fairis"`` (no goal reward, timeout terminal)
+``max_episode_steps``       1000                    1001
+``step_length``             0.5 m                   0.42 m (Webots drove 0.40–0.45)
+``option_length_measure``   ``"completed"``         ``"logged"`` (mean over [0, d_1, …]: m·d̄/(m+1))
+``stop_counting``           ``"steps"``             ``"points"`` (best ≤ 48 steps, ≥ 50 resets,
+                                                    fires on the 20th episode after the best)
+``path_counting``           ``"steps"``             ``"points"`` (reported path = steps + 1)
+``handset_step_cap``        None (``step_cap``)     350,000 (``experiment_custom_oc.py``)
+``one_room_epsilon_decay``  None (50,000)           100,000 (the committed one-room script)
+``handset_option_choice``   ``"room"``              ``"epsilon_greedy"`` (on Q_Ω)
+==========================  ======================  =============================================
+
+The cap of the other agents stays 500,000 under ``fairis``: experiment 4's means at ξ = 0.08
+and 0.10 (500,578.8 and 500,335.6, docs/paper_setup.md §9) are a 500,000 cap plus an overshoot.
+
 The termination variants (``termination=``, docs/paper_setup.md §6) are the objects of
 :mod:`hrl_teach.deep.oc_terminations`. Agents of one lockstep batch share everything but
 :data:`PER_AGENT_FIELDS` (:func:`check_batch`).
@@ -30,8 +52,9 @@ from typing import Any
 
 import numpy as np
 
-from hrl_teach.envs.mazes import get_maze
+from hrl_teach.envs.mazes import RobotGeometry, get_maze, resolve_maze
 from hrl_teach.errors import UserError
+from hrl_teach.metrics import COUNTINGS, OPTION_LENGTH_MEASURES
 
 __all__ = [
     "FOUR_ROOMS_SUBGOALS",
@@ -73,6 +96,9 @@ class OptionCriticConfig:
     """Place-cell radius r in metres (docs/paper_setup.md §3)."""
     max_episode_steps: int = 1000
     """Horizon of an episode."""
+    step_length: float = 0.5
+    """Metres of one unobstructed move (:class:`~hrl_teach.envs.mazes.RobotGeometry`, passed to the env): the code
+    asks for 0.5, Webots drove 0.40–0.45 (docs/paper_setup.md §10); ``fairis`` 0.42, the middle of that range."""
     # ----------------------------------------------------------------- network (docs/paper_setup.md §5)
     n_options: int = 4
     """Number of options."""
@@ -112,6 +138,9 @@ class OptionCriticConfig:
     """ε approaches this (the paper: "decays to zero")."""
     epsilon_decay: float = 50_000.0
     """ε = ε_min + (ε_start − ε_min)·exp(−n / epsilon_decay)."""
+    one_room_epsilon_decay: float | None = None
+    """The decay constant on one-room mazes (name ``one_room_…``) instead of ``epsilon_decay``; None: the same on
+    every maze (the paper's table). ``fairis`` 100,000, the committed one-room script's (§10). See :attr:`decay`."""
     # ----------------------------------------------------------------- variants (docs/paper_setup.md §6) and deviations
     termination: str = "learned"
     """``learned`` (β head), ``every_step`` (critic-created sub-goals, β ≡ 1) or ``handset`` (§6)."""
@@ -124,7 +153,8 @@ class OptionCriticConfig:
     handset_threshold: float = 0.3
     """Hand-set termination: the option ends when cos(place cells at s′, target) exceeds this."""
     handset_option_choice: str = "room"
-    """Hand-set variant: next option by room (``room``, the paper's text) or ``epsilon_greedy`` (the code)."""
+    """Hand-set variant: next option by room (``room``, the paper's text) or ``epsilon_greedy`` on Q_Ω (the code;
+    ``fairis``)."""
     handset_subgoals: tuple[tuple[tuple[float, float], ...], ...] | None = None
     """Per option, the points of its target vector; None: :data:`FOUR_ROOMS_SUBGOALS` (four rooms only)."""
     # ----------------------------------------------------------------- stopping (docs/paper_setup.md §8) and seed
@@ -134,6 +164,21 @@ class OptionCriticConfig:
     """The authors' rule: a path counts once shorter than this many steps ..."""
     stop_patience: int = 21
     """... and training stops after this many episodes that neither improve it nor exceed the threshold."""
+    stop_counting: str = "steps"
+    """What the stopping rule compares (:class:`~hrl_teach.metrics.OptionCriticStopping`): ``steps`` (the text:
+    best < 50, > 50 resets, the 21st episode after the best) or ``points`` = steps + 1 (the code, ``fairis``: best
+    ≤ 48 steps, ≥ 50 resets, the 20th episode after the best)."""
+    path_counting: str = "steps"
+    """The reported path (``best_length``): its steps (the text) or its points, steps + 1 (the code's
+    ``len(path)``, ``fairis``); :func:`~hrl_teach.metrics.path_length`. Episode ``length`` stays in steps."""
+    handset_step_cap: int | None = None
+    """Hand-set agents (``termination="handset"``) stop at the smaller of ``step_cap`` and this; None: at
+    ``step_cap``. ``fairis`` 350,000 (``max_steps_total`` of the authors' hand-set script, §10). See
+    :attr:`cap`."""
+    option_length_measure: str = "completed"
+    """An episode's ``mean_option_length`` (:func:`~hrl_teach.metrics.mean_option_length`): ``completed``, the mean
+    of its completed options, NaN without one (the text); ``logged``, the authors' ``np.mean`` over a list
+    starting with 0, m·d̄/(m + 1), 0 without one (``fairis``)."""
     seed: int = 0
     """The agent's seed: its initial weights and every random draw it makes derive from it alone."""
 
@@ -144,6 +189,9 @@ class OptionCriticConfig:
             "option_value": (self.option_value, ("max", "expected")),
             "handset_option_choice": (self.handset_option_choice, ("room", "epsilon_greedy")),
             "backend": (self.backend, ("numba", "torch")),
+            "stop_counting": (self.stop_counting, COUNTINGS),
+            "path_counting": (self.path_counting, COUNTINGS),
+            "option_length_measure": (self.option_length_measure, OPTION_LENGTH_MEASURES),
         }
         for name, (value, allowed) in checks.items():
             if value not in allowed:
@@ -166,6 +214,17 @@ class OptionCriticConfig:
             raise UserError("gamma must lie in (0, 1], temperature and learning_rate must be positive")
         if self.epsilon_decay <= 0 or not (0 <= self.epsilon_min <= self.epsilon_start <= 1):
             raise UserError("need 0 ≤ epsilon_min ≤ epsilon_start ≤ 1 and epsilon_decay > 0")
+        if self.one_room_epsilon_decay is not None and not (
+            isinstance(self.one_room_epsilon_decay, (int, float)) and self.one_room_epsilon_decay > 0
+        ):
+            raise UserError(f"one_room_epsilon_decay must be None or > 0, got {self.one_room_epsilon_decay!r}")
+        if self.handset_step_cap is not None and (
+            isinstance(self.handset_step_cap, bool)
+            or not isinstance(self.handset_step_cap, (int, np.integer))
+            or self.handset_step_cap < 1
+        ):
+            raise UserError(f"handset_step_cap must be None or a positive integer, got {self.handset_step_cap!r}")
+        RobotGeometry(step_length=self.step_length)  # a bad length raises, naming the field
         if self.termination == "handset":
             if "place_cells" not in self.observation:
                 raise UserError("hand-set terminations compare place-cell vectors: the observation needs place_cells")
@@ -173,6 +232,20 @@ class OptionCriticConfig:
                 raise UserError(f"no hand-set sub-goals are known for maze {self.maze!r}; pass handset_subgoals")
             if len(self.subgoals) != self.n_options:
                 raise UserError(f"need one hand-set sub-goal per option: {len(self.subgoals)} for {self.n_options}")
+
+    @property
+    def decay(self) -> float:
+        """The ε decay constant this agent uses: ``one_room_epsilon_decay`` on a one-room maze when set."""
+        if self.one_room_epsilon_decay is not None and resolve_maze(self.maze).name.startswith("one_room"):
+            return float(self.one_room_epsilon_decay)
+        return self.epsilon_decay
+
+    @property
+    def cap(self) -> int:
+        """The step cap this agent stops at: ``step_cap``, or ``handset_step_cap`` for a hand-set agent if smaller."""
+        if self.termination == "handset" and self.handset_step_cap is not None:
+            return min(self.step_cap, int(self.handset_step_cap))
+        return self.step_cap
 
     @property
     def subgoals(self) -> tuple[tuple[tuple[float, float], ...], ...]:
@@ -195,11 +268,22 @@ PER_AGENT_FIELDS = (
     "stop_patience",
 )
 
-#: ``paper``: the paper's table and text. ``fairis``: what the authors' code did (no goal reward,
-#: time limit stored as terminal, 1001-step episodes, 350,000-step cap).
+#: ``paper``: the paper's table and text. ``fairis``: what the authors' code did (the module docstring's table:
+#: no goal reward, time limit stored as terminal, 1001-step episodes, 0.42 m steps, the code's counting, hand-set
+#: agents capped at 350,000 and choosing ε-greedily, ε decay 100,000 on one-room mazes).
 PRESETS: dict[str, OptionCriticConfig] = {
     "paper": OptionCriticConfig(),
-    "fairis": OptionCriticConfig(reward="fairis", max_episode_steps=1001, step_cap=350_000),
+    "fairis": OptionCriticConfig(
+        reward="fairis",
+        max_episode_steps=1001,
+        step_length=0.42,
+        option_length_measure="logged",
+        stop_counting="points",
+        path_counting="points",
+        handset_step_cap=350_000,
+        one_room_epsilon_decay=100_000.0,
+        handset_option_choice="epsilon_greedy",
+    ),
 }
 
 

@@ -81,8 +81,9 @@ from hrl_teach.deep.replay import PoseObserver, PoseReplay, UniformStream
 from hrl_teach.deep.rmsprop import StackedRMSprop
 from hrl_teach.deep.trainer import TrainingResults
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
+from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.errors import UserError
-from hrl_teach.metrics import OptionCriticStopping, option_durations
+from hrl_teach.metrics import OptionCriticStopping, mean_option_length, option_durations, path_length
 
 __all__ = ["OptionCriticTrainer", "train_option_critic"]
 
@@ -149,6 +150,7 @@ class OptionCriticTrainer:
             reward=cfg.reward,
             max_episode_steps=cfg.max_episode_steps,
             place_cell_radius=cfg.place_cell_radius,
+            robot=RobotGeometry(step_length=cfg.step_length),
             autoreset_mode=AutoresetMode.DISABLED,
             copy=False,
         )
@@ -167,14 +169,16 @@ class OptionCriticTrainer:
             init_rngs, self.obs_dim, cfg.n_options, tuple(cfg.hidden), termination=self.termination.has_head
         )
         self.target = self.params.detached_copy()
-        self.coef = AgentCoefficients.of(configs)
+        self.coef = AgentCoefficients.of(configs)._replace(epsilon_decay=np.array([c.decay for c in configs]))
         """The per-agent coefficients of the agents still training (slot order)."""
         self.optimiser = StackedRMSprop(self.params, self.coef.learning_rate, cfg.rmsprop_alpha, cfg.rmsprop_eps)
         self.replay = PoseReplay(n, cfg.replay_capacity)
         # Each step: [0] ε draw, [1] random option, [2] action, [3] termination, [4:] minibatch indices.
         self.uniforms = UniformStream(draw_rngs, width=4 + cfg.batch_size)
         self.stopping = [
-            OptionCriticStopping(threshold=c.stop_threshold, patience=c.stop_patience, step_cap=c.step_cap)
+            OptionCriticStopping(
+                threshold=c.stop_threshold, patience=c.stop_patience, step_cap=c.cap, counting=c.stop_counting
+            )
             for c in configs
         ]
 
@@ -360,6 +364,7 @@ class OptionCriticTrainer:
             runs = option_durations(options, ended, unfinished=True)
             rule = self.stopping[agent]
             rule.update(length)
+            cfg = self.configs[agent]
             record = {
                 "agent": agent,
                 "seed": self.configs[agent].seed,
@@ -370,11 +375,11 @@ class OptionCriticTrainer:
                 "reached_goal": bool(at_goal[s]),
                 "truncated": bool(truncated[s]),
                 "epsilon": float(epsilon[s]),
-                "best_length": int(rule.best),
+                "best_length": int(path_length(rule.best, cfg.path_counting)),
                 "best_at_step": int(rule.best_at_step),
                 "quiet_episodes": int(rule.quiet_episodes),
                 "converged": bool(rule.converged),
-                "mean_option_length": float(durations.mean()) if len(durations) else math.nan,
+                "mean_option_length": mean_option_length(durations, cfg.option_length_measure),
                 "options_completed": len(durations),
                 "mean_option_run": float(runs.mean()),
             }
@@ -487,7 +492,7 @@ class OptionCriticTrainer:
                     "stopped": agent not in active,
                     "converged": bool(rule.converged),
                     "convergence_steps": int(rule.total_steps) if agent not in active else self.steps,
-                    "best_length": float(rule.best),
+                    "best_length": float(path_length(rule.best, cfg.path_counting)),
                     "best_at_step": int(rule.best_at_step),
                     "episodes": len(mine),
                     "mean_option_length": float(mine["mean_option_length"].mean()) if len(mine) else math.nan,

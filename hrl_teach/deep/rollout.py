@@ -47,6 +47,7 @@ from hrl_teach.deep.oc_terminations import make_termination
 from hrl_teach.deep.option_critic import OptionCriticTrainer
 from hrl_teach.deep.replay import PoseObserver
 from hrl_teach.envs.continuous import ContinuousMaze, ContinuousMazeVectorEnv
+from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.metrics import option_durations
 
 __all__ = ["ACTION_MODES", "TERMINATION_MODES", "Rollout", "rollout", "rollout_params"]
@@ -239,6 +240,7 @@ def rollout_params(
         reward=config.reward,
         max_episode_steps=horizon,
         place_cell_radius=config.place_cell_radius,
+        robot=RobotGeometry(step_length=config.step_length),
     )
     reset_options = {}
     if start is not None:

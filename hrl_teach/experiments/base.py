@@ -33,7 +33,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from hrl_teach.budget import fast_mode
+from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.errors import UserError
+from hrl_teach.experiments.presets import check_preset, preset_config
 from hrl_teach.experiments.result import Reproduction
 from hrl_teach.figures import save_figure
 from hrl_teach.paths import results_root
@@ -66,6 +68,11 @@ class Scale:
     model_sizes: bool = True
     """Experiment 1 also trains PPO's four network sizes on four rooms (the paper's model-size table)."""
     name: str = "paper"
+    preset: str = "default"
+    """``default`` (the paper's text) or ``fairis`` (the authors' code, docs/paper_setup.md §10), applied to every
+    agent of every condition by :meth:`configure` (:mod:`hrl_teach.experiments.presets`)."""
+    step_length: float | None = None
+    """Metres of one robot move for every agent; None: the preset's (default 0.5, ``fairis`` 0.42)."""
 
     def __post_init__(self) -> None:
         seeds = tuple(self.seeds)
@@ -77,9 +84,39 @@ class Scale:
             raise ValueError(f"step_cap must be a positive integer, got {self.step_cap!r}")
         if not self.xis or any(not (isinstance(x, (int, float)) and x >= 0) for x in self.xis):
             raise ValueError(f"xis must be one or more numbers ≥ 0, got {self.xis!r}")
+        check_preset(self.preset)
+        if self.step_length is not None:
+            RobotGeometry(step_length=self.step_length)  # a bad length is a one-line UserError
+            object.__setattr__(self, "step_length", float(self.step_length))
         object.__setattr__(self, "seeds", seeds)
         object.__setattr__(self, "mazes", tuple(self.mazes))
         object.__setattr__(self, "xis", tuple(float(x) for x in self.xis))
+
+    @property
+    def tag(self) -> str:
+        """The scale's name, then the preset and step length unless they are the defaults: ``paper-fairis-step0.42``.
+
+        It names the results folders (:func:`default_results_dir`), so two presets never share one.
+        """
+        parts = [self.name]
+        if self.preset != "default":
+            parts.append(self.preset)
+        if self.step_length is not None:
+            parts.append(f"step{self.step_length:g}")
+        return "-".join(parts)
+
+    def configure(self, conditions: Sequence[Condition]) -> list[Condition]:
+        """``conditions`` with every agent's config under this scale's preset and step length (idempotent)."""
+        return [
+            replace(
+                c,
+                configs=tuple(
+                    preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.step_cap)
+                    for cfg in c.configs
+                ),
+            )
+            for c in conditions
+        ]
 
     def with_runs(self, runs: int) -> Scale:
         """This scale with seeds 0 … ``runs`` − 1 in every condition, named ``<name>-<runs>runs``.
@@ -115,8 +152,8 @@ def default_scale() -> Scale:
 
 
 def default_results_dir(experiment: str, scale: Scale, root: str | Path | None = None) -> Path:
-    """``<root>/<experiment>-<scale name>``; ``root`` defaults to :func:`results_root`."""
-    return (results_root() if root is None else Path(root)) / f"{experiment}-{scale.name}"
+    """``<root>/<experiment>-<scale tag>`` (:attr:`Scale.tag`); ``root`` defaults to :func:`results_root`."""
+    return (results_root() if root is None else Path(root)) / f"{experiment}-{scale.tag}"
 
 
 @dataclass(frozen=True)
@@ -296,9 +333,10 @@ def run_experiment(
     out_dir: str | Path | None,
     progress: bool,
 ) -> Reproduction:
-    """Train the conditions into the experiment's folder (resuming), test its claims, write its tables and figure."""
+    """Train the conditions (under the scale's preset) into the experiment's folder (resuming), test its claims,
+    write its tables and figure."""
     out_dir = Path(out_dir) if out_dir is not None else default_results_dir(name, scale)
-    agents, episodes = run_conditions(conditions, out_dir, progress=progress)
+    agents, episodes = run_conditions(scale.configure(conditions), out_dir, progress=progress)
     data = {"agents": agents, "episodes": episodes, "paper_table": paper_table(agents)}
     result = Reproduction(name, claims(agents), data, scale=scale, out_dir=out_dir)
     write_tables(result)

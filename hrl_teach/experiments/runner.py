@@ -73,6 +73,18 @@ def _job_description(kind: str, configs: Sequence[Any]) -> dict[str, Any]:
     return json.loads(json.dumps({"kind": kind, "configs": [asdict(c) for c in configs]}, default=str))
 
 
+def _with_new_defaults(saved: dict[str, Any]) -> dict[str, Any]:
+    """A saved job with the fields its configs lack (added to the config since) at their defaults.
+
+    A new config field's default is the old behaviour, so a folder written before it was added holds the same job.
+    """
+    if not isinstance(saved, dict) or saved.get("kind") not in _KINDS or not isinstance(saved.get("configs"), list):
+        return saved
+    defaults = _job_description(saved["kind"], [_KINDS[saved["kind"]][0]()])["configs"][0]
+    configs = [{**defaults, **c} if isinstance(c, dict) else c for c in saved["configs"]]
+    return {**saved, "configs": configs}
+
+
 def _atomic_save(trainer: Trainer, path: Path) -> None:
     """Write the checkpoint under a name unique to this process and rename it over: never half a file, never shared."""
     store.atomic_write(path, trainer.save)
@@ -164,7 +176,7 @@ def _train_claimed(
     job_file, checkpoint = out_dir / "job.json", out_dir / "checkpoint.pt"
     job = _job_description(kind, configs)
     if job_file.exists():
-        saved = json.loads(job_file.read_text(encoding="utf-8"))
+        saved = _with_new_defaults(json.loads(job_file.read_text(encoding="utf-8")))
         if saved != job:
             raise FileExistsError(
                 f"{out_dir} holds another run ({saved.get('kind')}, {len(saved.get('configs', []))} agents, "
