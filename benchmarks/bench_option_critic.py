@@ -64,7 +64,7 @@ from hrl_teach.envs.continuous import ContinuousMaze, ContinuousMazeVectorEnv
 
 # ===================================================================== the baseline: the authors' loop
 class AuthorsNet(nn.Module):
-    """The authors' network, written the way their agent is: ``get_state``, ``get_Q``, ... (spec §5)."""
+    """The authors' network, written the way their agent is: ``get_state``, ``get_Q``, ... (docs/paper_setup.md §5)."""
 
     def __init__(self, in_features: int, num_options: int = 4, num_actions: int = 8, temperature: float = 1.0):
         super().__init__()

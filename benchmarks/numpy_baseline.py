@@ -8,7 +8,7 @@ start, goal, arena) and the reward *data* (:class:`~hrl_teach.envs.rewards.Rewar
 One step of N robots, all as ``(N,)`` or ``(N, W)`` array expressions (W walls, arena
 edges included):
 
-* **Cone clearance** (spec §1). The cone of half-angle α < 90° around the unit heading
+* **Cone clearance** (docs/paper_setup.md §1). The cone of half-angle α < 90° around the unit heading
   ``h`` is the wedge between the rays at ``θ − α`` and ``θ + α``: the points ``q`` with
   ``u₋ × (q − p) ≥ 0`` and ``(q − p) × u₊ ≥ 0``, ``u±`` being ``h`` rotated by ``±α``.
   A wall ``a + t·e``, ``t ∈ [0, 1]``, is clipped to the sub-interval where both linear

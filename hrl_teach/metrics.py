@@ -166,7 +166,7 @@ def convergence_time(
 def option_durations(
     options: Sequence[int], terminated_after: Sequence[bool], *, unfinished: bool = False
 ) -> np.ndarray:
-    """Durations of the options of one episode: the completed ones (spec §8), or all runs.
+    """Durations of the options of one episode: the completed ones (docs/paper_setup.md §8), or all runs.
 
     ``options[t]`` is the option active at step ``t``; ``terminated_after[t]`` whether it
     terminated after that step (β sampled at ``s_{t+1}``). An option re-chosen right after
@@ -200,7 +200,7 @@ def option_durations(
 def mean_option_length(durations: Sequence[int] | np.ndarray, measure: str = "completed") -> float:
     """One episode's average option length from the durations of its completed options (:func:`option_durations`).
 
-    ``"completed"`` (the paper's text, spec §8): their mean, NaN when none completed (left out
+    ``"completed"`` (the paper's text, docs/paper_setup.md §8): their mean, NaN when none completed (left out
     of averages). ``"logged"`` (the authors' logger, docs/paper_setup.md §10): ``np.mean`` of
     ``[0, d_1, …, d_m]``, i.e. m·d̄/(m + 1), and 0 for an episode with none.
     """

@@ -8,9 +8,9 @@
     HRL_TEACH_FAST=1 python scripts/check_ppo_learning.py      # smoke run (small network, 20,000 steps)
 
 For every maze it prints, per seed, whether the PPO stopping rule (the last 20 episodes
-all under 50 steps, spec §8) stopped training and when, the shortest training episode and
+all under 50 steps, docs/paper_setup.md §8) stopped training and when, the shortest training episode and
 when it was found, when ε stepped down, and the mean episode length of the final policy
-without ε-exploration (sampled, and greedy); next to them the paper's numbers (spec §9)
+without ε-exploration (sampled, and greedy); next to them the paper's numbers (docs/paper_setup.md §9)
 and the robot's shortest drive (``Maze.shortest_path``, a breadth-first search).
 
 ``--oracle`` instead measures what a perfect policy does at each ε: a greedy policy on the
@@ -37,7 +37,7 @@ from hrl_teach.envs import kernels
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
 from hrl_teach.envs.mazes import ROBOT, get_maze
 
-#: spec §9, experiment 1, PPO: convergence time (steps) and shortest path (steps), means over 5 seeds.
+#: docs/paper_setup.md §9, experiment 1, PPO: convergence time (steps) and shortest path (steps), means over 5 seeds.
 PAPER = {
     "one_room_small_obstacles": (49191.0, 17.4),
     "one_room_large_obstacle": (68684.4, 24.2),

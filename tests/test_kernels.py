@@ -1,4 +1,4 @@
-"""The numba kernels against hand-computed cases (spec §1, §3)."""
+"""The numba kernels against hand-computed cases (docs/paper_setup.md §1, §3)."""
 
 import math
 
@@ -117,7 +117,7 @@ FLT_MIN = float(np.finfo(np.float32).tiny)
 
 
 def direct_place_cells(x, y, xs, ys, radius):
-    """The formula of spec §3 in plain NumPy: a_i = exp(k|p − c_i|²), then divided by the sum."""
+    """The formula of docs/paper_setup.md §3 in plain NumPy: a_i = exp(k|p − c_i|²), then divided by the sum."""
     cx, cy = np.meshgrid(xs, ys)  # row j = ys[j], column i = xs[i]
     k = math.log(0.001) / (radius + 0.01) ** 2
     a = np.exp(k * ((x - cx) ** 2 + (y - cy) ** 2)).ravel()

@@ -110,7 +110,7 @@ def test_a_wall_across_the_room_is_unreachable_but_a_gap_in_it_is_not():
     with pytest.raises(MazeError, match="cannot be reached"):
         with_gap(0.0)
     assert with_gap(1.0).goal_is_reachable()
-    # The robot is a point for motion (spec §1): a well-aligned 0.4 m gap lets it through.
+    # The robot is a point for motion (docs/paper_setup.md §1): a well-aligned 0.4 m gap lets it through.
     assert with_gap(0.4).goal_is_reachable()
 
 

@@ -1,4 +1,4 @@
-"""Environments: the continuous-maze robot, its mazes, and the gridworlds (spec §1–4)."""
+"""Environments: the continuous-maze robot, its mazes, and the gridworlds (docs/paper_setup.md §1–4)."""
 
 from hrl_teach.envs.continuous import OBSERVATION_PARTS, ContinuousMaze, ContinuousMazeVectorEnv
 from hrl_teach.envs.grid import GRID_MAZE_NAMES, GridMaze

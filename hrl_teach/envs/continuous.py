@@ -27,7 +27,7 @@ from hrl_teach.errors import UserError
 
 __all__ = ["OBSERVATION_PARTS", "ContinuousMaze", "ContinuousMazeVectorEnv", "parse_observation"]
 
-#: The parts an observation can be made of, in any combination (spec §3).
+#: The parts an observation can be made of, in any combination (docs/paper_setup.md §3).
 OBSERVATION_PARTS = ("place_cells", "xy", "lidar")
 _N_ACTIONS = 8
 
@@ -40,7 +40,7 @@ def _is_real(value: Any) -> bool:
 
 
 def _check_place_cell_radius(radius: Any, maze: Maze) -> float:
-    """``r`` of spec §3: positive, finite, and at most the arena's diagonal (wider cells all fire alike)."""
+    """``r`` of docs/paper_setup.md §3: positive, finite, at most the arena's diagonal (wider cells all fire alike)."""
     if not _is_real(radius) or not 0 < radius < math.inf:
         raise UserError(
             f"place_cell_radius must be a positive, finite number of metres (the paper's is 0.4), got {radius!r}"
@@ -238,9 +238,9 @@ _ENV_ARGS_DOC = """
         observation: ``"place_cells"`` (default), ``"xy"``, ``"lidar"``, or parts joined by
             ``+`` (``"place_cells+lidar"``) or given as a sequence; concatenated in that order
             (``obs_slices`` says where each part lies).
-        reward: preset ``"paper"`` (default) or ``"fairis"`` (spec §4), a ``RewardSpec`` or a dict.
+        reward: preset ``"paper"`` (default) or ``"fairis"`` (docs/paper_setup.md §4), a ``RewardSpec`` or a dict.
         max_episode_steps: the horizon, reported as truncation (default 1000; None: no limit).
-        place_cell_radius: ``r`` of spec §3 in metres (default 0.4).
+        place_cell_radius: ``r`` of docs/paper_setup.md §3 in metres (default 0.4).
         place_cells_per_side: grid of place cells (default: the maze's, 16 or 32).
         lidar_rays: rays of the lidar part, over 360° starting straight ahead (default 64;
             the original robot had 800).
@@ -369,7 +369,7 @@ class ContinuousMaze(_WorldProperties, gym.Env):
 
     Description:
         Each action turns the robot to a compass heading and drives it up to 0.5 m; a wall
-        within 0.5 m in a ±18° cone refuses the move (spec §1, :func:`kernels.move`). The
+        within 0.5 m in a ±18° cone refuses the move (docs/paper_setup.md §1, :func:`kernels.move`). The
         episode starts at the maze's start pose (heading north) and ends at the goal.
 
     Action space:

@@ -9,7 +9,7 @@ representation:
 * **A discretised continuous maze** (:meth:`GridMaze.from_maze`): the lattice
   ``start + h·(i, j)``, ``h = 0.5`` m (the robot's step length), strictly inside the
   arena, anchored at the maze's start. A node is a state when it touches no wall. There
-  are 8 actions, the robot's compass headings (spec §1): action ``a`` is heading
+  are 8 actions, the robot's compass headings (docs/paper_setup.md §1): action ``a`` is heading
   ``a·45°``: 0 E, 1 NE, 2 N, 3 NW, 4 W, 5 SW, 6 S, 7 SE, moving to the neighbouring
   node (diagonals to the diagonal neighbour). A move is *blocked*, and the agent stays
   put, when the straight segment to the neighbour touches a wall. On ``four_rooms`` each
@@ -384,7 +384,7 @@ class GridMaze(gymnasium.Env):
           Sutton, Precup & Singh (1999) as used by Bacon et al. (2017);
         * ``GridMaze(maze="four_rooms")``, ``GridMaze(maze=my_maze)`` or
           :meth:`GridMaze.from_maze`: a :class:`~hrl_teach.envs.mazes.Maze` on the
-          lattice ``start + cell_size·(i, j)`` (8 headings, deterministic, spec §1–2);
+          lattice ``start + cell_size·(i, j)`` (8 headings, deterministic, docs/paper_setup.md §1–2);
         * ``GridMaze(layout=text)`` or :meth:`GridMaze.from_ascii`: your own ASCII grid
           (``'w'``/``'#'`` wall, ``' '``/``'.'`` free, ``'G'`` goal, ``'S'`` start).
 
@@ -412,7 +412,7 @@ class GridMaze(gymnasium.Env):
         reward in ``P``/``R``; stepping on after termination stays there with reward 0).
         ``truncated`` when ``max_episode_steps`` steps have been taken; a spec with
         ``timeout`` set pays that reward on this step, and with ``timeout_is_terminal``
-        the step is reported ``terminated`` too (the authors' code, spec §4).
+        the step is reported ``terminated`` too (the authors' code, docs/paper_setup.md §4).
         ``info`` holds ``cell`` (row, col), ``blocked``, ``at_goal`` and ``direction``
         (the direction actually moved, ``None`` after reset or at an absorbing goal).
 

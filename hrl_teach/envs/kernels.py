@@ -6,7 +6,7 @@ included), never read from a global (cached numba functions freeze globals). All
 jit-compiled by Numba with ``cache=True`` and give identical results with
 ``NUMBA_DISABLE_JIT=1``, which is how students step through them in a debugger.
 
-The robot (spec §1)
+The robot (docs/paper_setup.md §1)
 -------------------
 The robot is a point with one of 8 compass headings, action ``a`` meaning heading
 ``θ = a·π/4`` (0 east, counter-clockwise). An action first turns the robot, then:
@@ -20,7 +20,7 @@ The robot is a point with one of 8 compass headings, action ``a`` meaning headin
 Because ``s < D``, the straight path from the old to the new position contains no wall
 point: the robot's centre never crosses or touches a wall.
 
-Place cells (spec §3)
+Place cells (docs/paper_setup.md §3)
 ---------------------
 Cell ``i`` with centre ``c_i`` fires ``a_i = exp(k·|p − c_i|²)`` with
 ``k = ln(0.001)/(r + 0.01)²``, and the vector is divided by its sum. On a grid of centres
@@ -188,7 +188,7 @@ def cone_clearance(px, py, hx, hy, half_angle, walls):
 
 
 class Motion(NamedTuple):
-    """Numbers of the move rule (spec §1), as the kernels take them."""
+    """Numbers of the move rule (docs/paper_setup.md §1), as the kernels take them."""
 
     step_length: float
     block_distance: float
@@ -199,7 +199,7 @@ class Motion(NamedTuple):
 
 @njit(cache=True)
 def move(px, py, action, walls, motion):
-    """Apply the move rule of spec §1 to one robot; returns ``(x, y, heading, blocked)``.
+    """Apply the move rule of docs/paper_setup.md §1 to one robot; returns ``(x, y, heading, blocked)``.
 
     ``blocked`` when ``cone_clearance(p, θ, 18°) < block_distance``; otherwise the robot
     advances ``max(0, min(step_length, cone_clearance(p, θ, 19.8°) − stop_distance))``.

@@ -1,6 +1,6 @@
 """Mazes of the continuous world: wall segments in a rectangular arena, a start and a goal.
 
-A :class:`Maze` is plain, validated data. The paper's three mazes (spec §2) are
+A :class:`Maze` is plain, validated data. The paper's three mazes (docs/paper_setup.md §2) are
 available by name through :func:`get_maze`; user mazes are built with :class:`Maze`
 directly or loaded from JSON with :func:`load_maze`. Coordinates are metres, x east,
 y north, origin at the arena centre. The discretised gridworld of a maze is built from
@@ -57,7 +57,7 @@ class MazeError(UserError):
 
 @dataclass(frozen=True)
 class RobotGeometry:
-    """The numbers of the move rule (spec §1); see :func:`hrl_teach.envs.kernels.move`."""
+    """The numbers of the move rule (docs/paper_setup.md §1); see :func:`hrl_teach.envs.kernels.move`."""
 
     step_length: float = 0.5
     """Metres driven by one unobstructed action (Webots' real steps were 0.40–0.45)."""
@@ -165,11 +165,11 @@ class Maze:
     arena: tuple[float, float, float, float] = (-3.0, 3.0, -3.0, 3.0)
     """``(x_min, x_max, y_min, y_max)``; its four edges are walls too."""
     goal_radius: float = 0.8
-    """Goal reached when ``|p − goal| < goal_radius`` after a move (spec §1)."""
+    """Goal reached when ``|p − goal| < goal_radius`` after a move (docs/paper_setup.md §1)."""
     start_heading: float = math.pi / 2
     """Heading at the start, radians (north, as in the paper)."""
     place_cells_per_side: int = 16
-    """Place-cell centres form this many × this many grid over the arena (spec §3)."""
+    """Place-cell centres form this many × this many grid over the arena (docs/paper_setup.md §3)."""
     description: str = field(default="", compare=False)
     """One line for humans."""
     check_reachable: bool = field(default=True, compare=False, repr=False)

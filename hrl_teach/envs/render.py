@@ -10,7 +10,7 @@ returns that Axes, so pictures compose::
 
 Conventions
 -----------
-* **Continuous mazes** are drawn in metres, x east, y north, equal aspect (spec §1).
+* **Continuous mazes** are drawn in metres, x east, y north, equal aspect (docs/paper_setup.md §1).
 * **Gridworlds** draw cell ``(row, col)`` at ``x = col``, ``y = −row``: row 0 is the
   northern (top) row and north is up, so an action's move ``(Δeast, Δnorth)`` is also its
   arrow ``(Δx, Δy)`` on the picture. The y tick labels show the row numbers.

@@ -1,4 +1,4 @@
-"""Reward presets as data (spec §4), shared by the continuous maze and the gridworld.
+"""Reward presets as data (docs/paper_setup.md §4), shared by the continuous maze and the gridworld.
 
 ==========  =======  =======  =====  ===========  ====================
 preset      step     blocked  goal   timeout      time limit is ...

@@ -8,7 +8,7 @@ model-size table): the bigger the network, the sooner it converges.
 
 Both agents are the library's (:class:`~hrl_teach.deep.OptionCriticTrainer` at preset
 ``paper``, :class:`~hrl_teach.deep.PPOTrainer` with the paper's network V4), trained with
-their own stopping rule (spec §8) up to the scale's step cap. Convergence time of an agent
+their own stopping rule (docs/paper_setup.md §8) up to the scale's step cap. Convergence time of an agent
 that never met its rule is its step cap, as in the paper's averages.
 """
 
@@ -36,7 +36,7 @@ __all__ = ["PAPER", "PAPER_MODEL_SIZES", "claims", "conditions", "figure", "pape
 NUMBER = 1
 NAME = "exp1_ppo_vs_oc"
 
-#: The paper's experiment-1 numbers (spec §9): mean over 5 seeds; p of the convergence-time t-test.
+#: The paper's experiment-1 numbers (docs/paper_setup.md §9): mean over 5 seeds; p of the convergence-time t-test.
 PAPER = pd.DataFrame(
     [
         ("one_room_small_obstacles", 49191.0, 44886.2, 0.45, 17.4, 19.2),

@@ -39,7 +39,7 @@ NAME = "exp2_critic_subgoals"
 MAZE = "four_rooms"
 VARIANTS = {"learned": {"termination": "learned"}, "every_step": {"termination": "every_step"}}
 
-#: The paper's experiment-2 numbers (spec §9): means over seeds, and the t-tests' p-values.
+#: The paper's experiment-2 numbers (docs/paper_setup.md §9): means over seeds, and the t-tests' p-values.
 PAPER = pd.DataFrame(
     {"convergence": [118489.85, 172863.95], "path": [31.5, 31.8]}, index=pd.Index(list(VARIANTS), name="variant")
 )

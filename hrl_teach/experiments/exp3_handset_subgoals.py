@@ -4,7 +4,7 @@ Claim of the paper: Option-Critic with learned ("model-set") terminations conver
 significantly sooner than with hand-set sub-goals, and finds shorter paths (163,815 vs
 350,398 steps, p = 0.00021; paths 32.4 vs 43.4, p = 0.00141).
 
-Hand-set sub-goals (spec §6): option ω ends when the cosine similarity of the place-cell
+Hand-set sub-goals (docs/paper_setup.md §6): option ω ends when the cosine similarity of the place-cell
 vector to its target vector (points just past each doorway; the goal) exceeds 0.3, and the
 next option is chosen by room as the paper's text says
 (:class:`~hrl_teach.deep.OptionCriticConfig` ``termination="handset"``,
@@ -37,7 +37,7 @@ NAME = "exp3_handset_subgoals"
 MAZE = "four_rooms"
 VARIANTS = {"model_set": {"termination": "learned"}, "hand_set": {"termination": "handset"}}
 
-#: The paper's experiment-3 numbers (spec §9): means over seeds, and the t-tests' p-values.
+#: The paper's experiment-3 numbers (docs/paper_setup.md §9): means over seeds, and the t-tests' p-values.
 PAPER = pd.DataFrame(
     {"convergence": [163815.0, 350398.4], "path": [32.4, 43.4]}, index=pd.Index(list(VARIANTS), name="variant")
 )

@@ -7,7 +7,7 @@ ANOVA finds significant differences in convergence time (p = 2.7e-10), average o
 
 ξ is a per-agent setting, so the whole sweep (55 agents at paper scale) trains as one batch
 in lockstep (:class:`~hrl_teach.deep.OptionCriticTrainer`). The option length is the mean
-duration of the completed options (spec §8; ``mean_option_length``).
+duration of the completed options (docs/paper_setup.md §8; ``mean_option_length``).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ NUMBER = 4
 NAME = "exp4_termination_sweep"
 MAZE = "four_rooms"
 
-#: The paper's experiment-4 table (spec §9): per ξ, mean convergence time, option length, shortest path.
+#: The paper's experiment-4 table (docs/paper_setup.md §9): per ξ, mean convergence time, option length, shortest path.
 PAPER = pd.DataFrame(
     [
         (0.00, 91826.2, 1.033, 31.4),

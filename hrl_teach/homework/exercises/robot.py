@@ -62,7 +62,7 @@ _NOTEBOOK = "notebooks/05_the_robot_and_its_maze.ipynb"
 def robot_move(
     position: np.ndarray, action: int, walls: np.ndarray, motion: kernels.Motion
 ) -> tuple[np.ndarray, float, bool]:
-    """The pose after one action (spec §1): ``(new_position, heading, blocked)``.
+    """The pose after one action (docs/paper_setup.md §1): ``(new_position, heading, blocked)``.
 
     The action turns the robot to ``θ = a·π/4``. The move is refused (the robot stays,
     ``blocked``) when the nearest wall point in the cone ``±motion.block_half_angle``
@@ -76,7 +76,9 @@ def robot_move(
 
 
 def place_cell_activations(position: np.ndarray, xs: np.ndarray, ys: np.ndarray, radius: float) -> np.ndarray:
-    """The normalised place-cell vector at ``position`` (spec §3), cell ``j·len(xs) + i`` at ``(xs[i], ys[j])``.
+    """The normalised place-cell vector at ``position`` (docs/paper_setup.md §3).
+
+    Cell ``j·len(xs) + i`` sits at ``(xs[i], ys[j])``.
 
     ``a = exp(k |p − c|²)`` with ``k = ln(0.001)/(radius + 0.01)²``, divided by the sum over
     all cells. ``xs`` and ``ys`` are evenly spaced (``np.linspace``). The library's
