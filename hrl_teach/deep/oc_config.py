@@ -48,11 +48,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
+from os import PathLike
 from typing import Any
 
 import numpy as np
 
-from hrl_teach.envs.mazes import RobotGeometry, get_maze, resolve_maze
+from hrl_teach.envs.mazes import RobotGeometry, resolve_maze
 from hrl_teach.errors import UserError
 from hrl_teach.metrics import COUNTINGS, OPTION_LENGTH_MEASURES
 
@@ -87,7 +88,7 @@ class OptionCriticConfig:
 
     # ----------------------------------------------------------------- environment (docs/paper_setup.md §1–4)
     maze: str = "four_rooms"
-    """Maze name (``four_rooms``, ``one_room_large_obstacle``, ``one_room_small_obstacles``, ...)."""
+    """Maze name (``four_rooms``, ``one_room_large_obstacle``, ``one_room_small_obstacles``, ...) or ``.json`` path."""
     reward: str = "paper"
     """Reward preset: ``paper`` (+10 at the goal, time limit = truncation) or ``fairis`` (the code's)."""
     observation: str = "place_cells"
@@ -196,8 +197,10 @@ class OptionCriticConfig:
         for name, (value, allowed) in checks.items():
             if value not in allowed:
                 raise UserError(f"{name} must be one of {allowed}, got {value!r}")
+        if isinstance(self.maze, PathLike):  # a path to a maze file is kept as its string: job.json stays JSON
+            object.__setattr__(self, "maze", str(self.maze))
         if isinstance(self.maze, str):
-            get_maze(self.maze)  # an unknown name raises MazeError (a ValueError) listing the mazes
+            resolve_maze(self.maze)  # a name or a .json path; an unknown name raises MazeError listing the mazes
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise UserError(f"seed must be an integer ≥ 0, got {self.seed!r}")
         if isinstance(self.xi, bool) or not (isinstance(self.xi, (int, float)) and self.xi >= 0):

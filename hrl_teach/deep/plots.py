@@ -18,6 +18,7 @@ in every picture (and in notebook 04's tabular ones).
 from __future__ import annotations
 
 import math
+from os import PathLike
 from typing import Any
 
 import matplotlib
@@ -29,7 +30,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from hrl_teach.deep.rollout import Rollout
-from hrl_teach.envs.mazes import Maze, get_maze
+from hrl_teach.envs.mazes import Maze, resolve_maze
 from hrl_teach.envs.render import option_colors, plot_maze, plot_path
 
 __all__ = ["plot_greedy_option_map", "plot_option_path", "plot_termination_maps"]
@@ -40,9 +41,9 @@ _TERMINATION_MARKER = {"ls": "", "marker": "o", "ms": 7, "mfc": "none", "mec": "
 def _maze(maze: str | Maze) -> Maze:
     if isinstance(maze, Maze):
         return maze
-    if isinstance(maze, str):
-        return get_maze(maze)
-    raise TypeError(f"maze must be a maze name or a Maze, got {type(maze).__name__}")
+    if isinstance(maze, (str, PathLike)):
+        return resolve_maze(maze)
+    raise TypeError(f"maze must be a maze name, a .json path or a Maze, got {type(maze).__name__}")
 
 
 def _subplots(n: int, size: float = 4.2) -> np.ndarray:

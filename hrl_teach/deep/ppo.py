@@ -357,7 +357,7 @@ class PPOConfig:
         if isinstance(self.step_cap, bool) or not isinstance(self.step_cap, (int, np.integer)) or self.step_cap < 1:
             raise ValueError(f"PPOConfig.step_cap must be a positive integer, got {self.step_cap!r}")
         if isinstance(self.maze, str):
-            get_maze(self.maze)  # an unknown name raises MazeError (a ValueError) listing the mazes
+            resolve_maze(self.maze)  # a name or a .json path; an unknown name raises MazeError listing the mazes
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ValueError(f"PPOConfig.seed must be an integer ≥ 0, got {self.seed!r}")
         if not self.hidden or min(self.hidden) < 1:
