@@ -162,7 +162,7 @@ from hrl_teach.deep.ppo_losses import (
 from hrl_teach.deep.ppo_networks import INITIALISATIONS, MODEL_SIZES, StackedActorCritic, clip_grad_norm_per_agent_
 from hrl_teach.deep.trainer import TrainingResults
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
-from hrl_teach.envs.mazes import RobotGeometry, get_maze
+from hrl_teach.envs.mazes import RobotGeometry, resolve_maze
 from hrl_teach.errors import UserError
 from hrl_teach.metrics import PPOStopping
 
