@@ -13,8 +13,9 @@ the same run on the same configuration. Rows are timed in turns (row 1, row 2, �
 …) so that a burst of load from elsewhere on a shared machine hits them alike; the table
 shows the median over the rounds and the min–max.
 
-A second table times the two ways to evaluate K stacked networks: ``torch.baddbmm`` on
-``(K, in, out)`` weights (what :mod:`hrl_teach.deep.ppo_networks` does), ``torch.func.vmap``
+A second table times ways to evaluate K networks: the library's (one ``torch.addmm`` per agent
+and layer, batch-invariant, :mod:`hrl_teach.deep.ppo_networks`), ``torch.baddbmm`` on stacked
+``(K, in, out)`` weights (what the library did before it was made batch-invariant), ``torch.func.vmap``
 over a per-agent function of the same stacked weights, and, for reference, a Python loop
 over K ordinary ``nn.Linear`` networks.
 
@@ -170,20 +171,30 @@ def forward_kernels(hidden: tuple[int, ...], n_inputs: int, agents: int, batch: 
     """Median seconds of one actor+critic evaluation (and backward) by baddbmm, vmap and a loop over nn.Linear."""
     net = StackedActorCritic(agents, n_inputs, hidden)
     x = torch.rand(agents, batch, n_inputs)
+    # Stacked (K, in, out) copies of the weights, as leaves, for the batched kernels (baddbmm, vmap).
     nets = {
-        "actor": [layer for layer in net.actor.layers],
-        "critic": [layer for layer in net.critic.layers],
+        name: [(layer.weight.requires_grad_(), layer.bias.requires_grad_()) for layer in mlp.layers]
+        for name, mlp in (("actor", net.actor), ("critic", net.critic))
     }
     vmapped = torch.func.vmap(_per_agent_mlp)
 
+    def stacked(layers, h: torch.Tensor) -> torch.Tensor:
+        for w, b in layers[:-1]:
+            h = torch.relu(torch.baddbmm(b, h, w))
+        w, b = layers[-1]
+        return torch.baddbmm(b, h, w)
+
     def bmm() -> torch.Tensor:
+        return stacked(nets["actor"], x).logsumexp(-1).mean() + stacked(nets["critic"], x).pow(2).mean()
+
+    def library() -> torch.Tensor:  # the library's per-agent torch.addmm (batch-invariant)
         return net.logits(x).logsumexp(-1).mean() + net.value(x).pow(2).mean()
 
     def vmap() -> torch.Tensor:
         out = 0.0
         for name, layers in nets.items():
-            ws = tuple(layer.weight for layer in layers)
-            bs = tuple(layer.bias for layer in layers)
+            ws = tuple(w for w, _ in layers)
+            bs = tuple(b for _, b in layers)
             y = vmapped(ws, bs, x)
             out = out + (y.logsumexp(-1).mean() if name == "actor" else y.pow(2).mean())
         return out
@@ -203,11 +214,14 @@ def forward_kernels(hidden: tuple[int, ...], n_inputs: int, agents: int, batch: 
         return out
 
     results = {}
-    for name, fn in (("baddbmm", bmm), ("vmap", vmap), ("loop over nn.Linear", loop)):
+    for name, fn in (("library", library), ("baddbmm", bmm), ("vmap", vmap), ("loop over nn.Linear", loop)):
 
         def once(fn=fn):
             if backward:
                 net.zero_grad()
+                for layers in nets.values():
+                    for w, b in layers:
+                        w.grad = b.grad = None
                 for a, c in loop_nets:
                     a.zero_grad()
                     c.zero_grad()
@@ -313,8 +327,8 @@ def main(argv: list[str] | None = None) -> dict:
 
     print()
     print("Stacked networks, actor + critic, median ms per call (one thread):")
-    print("| network | K | batch per agent | pass | baddbmm | vmap | loop over nn.Linear |")
-    print("|---|---:|---:|---|---:|---:|---:|")
+    print("| network | K | batch per agent | pass | library (addmm per agent) | baddbmm | vmap | loop over nn.Linear |")
+    print("|---|---:|---:|---|---:|---:|---:|---:|")
     kernels = []
     cases = [("small", (64, 64), 256)] if args.quick else [("V4", MODEL_SIZES["V4"], 1024), ("small", (64, 64), 256)]
     for label, hidden, n_inputs in cases:
@@ -323,7 +337,7 @@ def main(argv: list[str] | None = None) -> dict:
                 reps = 20 if label == "V4" else 200
                 res = forward_kernels(hidden, n_inputs, agents, batch, backward, reps)
                 kind = "forward + backward" if backward else "forward (rollout step)"
-                cells = " | ".join(f"{res[k] * 1e3:.3f}" for k in ("baddbmm", "vmap", "loop over nn.Linear"))
+                cells = " | ".join(f"{res[k] * 1e3:.3f}" for k in ("library", "baddbmm", "vmap", "loop over nn.Linear"))
                 print(f"| {label} | {agents} | {batch} | {kind} | {cells} |", flush=True)
                 kernels.append({"network": label, "agents": agents, "batch": batch, "backward": backward, **res})
 

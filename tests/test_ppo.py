@@ -77,11 +77,11 @@ def test_stacked_network_is_k_independent_networks():
     seeds = [5, 6, 7]
     batch = StackedActorCritic(3, 10, (6, 4), 8, [torch.Generator().manual_seed(s) for s in seeds])
     alone = StackedActorCritic(1, 10, (6, 4), 8, [torch.Generator().manual_seed(7)])
-    for name, p in alone.named_parameters():
-        torch.testing.assert_close(dict(batch.named_parameters())[name][2], p[0], rtol=0, atol=0)
+    for name, p in alone.agent_parameters(0).items():
+        assert torch.equal(batch.agent_parameters(2)[name], p)
     x = torch.randn(3, 5, 10)
-    torch.testing.assert_close(batch.logits(x)[2:], alone.logits(x[2:]))
-    torch.testing.assert_close(batch.value(x)[2:], alone.value(x[2:]))
+    assert torch.equal(batch.logits(x)[2:], alone.logits(x[2:]))  # the same bits, not only close
+    assert torch.equal(batch.value(x)[2:], alone.value(x[2:]))
     # By hand with plain matrix products: ReLU between layers, none after the last.
     w = [layer.weight[0] for layer in alone.critic.layers]
     b = [layer.bias[0, 0] for layer in alone.critic.layers]
@@ -388,8 +388,8 @@ def test_own_loss_functions_are_used_and_equal_ones_train_identically():
     mine = PPOTrainer.from_seeds(TINY, [0, 1], losses=PPOLosses(gae=my_gae, policy=my_policy))
     library.advance(2 * library.configs[0].n_steps)
     mine.advance(2 * mine.configs[0].n_steps)
-    assert calls["gae"] == 2  # once per iteration
-    assert calls["policy"] == 2 * TINY.n_epochs * (TINY.n_steps // TINY.batch_size)  # once per minibatch
+    assert calls["gae"] == 2 * 2  # once per agent and iteration (agent by agent: batch invariance)
+    assert calls["policy"] == 2 * 2 * TINY.n_epochs * (TINY.n_steps // TINY.batch_size)  # per agent and minibatch
     for a, b in zip(library.net.parameters(), mine.net.parameters(), strict=True):
         assert torch.equal(a, b)
 

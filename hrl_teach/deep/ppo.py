@@ -36,7 +36,7 @@ Pseudocode (what :meth:`PPOTrainer.iterate` does, in this order)
       3. GAE       Â_t and R_t = Â_t + V(s_t)                 (ppo_losses.gae_advantages)
       4. update    n_epochs passes over each agent's rollout in minibatches of batch_size,
                    each agent shuffling with its own generator:
-                     L_k = L^CLIP + vf_coef·L^V − ent_coef·H  (per agent)
+                     L_k = L^CLIP + vf_coef·L^V − ent_coef·H  (per agent, on its own tensors)
                      backward on Σ_k L_k; clip each agent's gradient norm; one Adam step
 
 Hyperparameters (the :class:`PPOConfig` defaults)
@@ -104,9 +104,9 @@ Batching K agents
 -----------------
 :class:`PPOTrainer` trains K independent agents (seeds, or settings that do not change any
 array's shape) in lockstep: one :class:`~hrl_teach.envs.continuous.ContinuousMazeVectorEnv`
-with one robot per agent, one rollout buffer with an agent axis, networks whose parameters
-are stacked ``(K, …)`` and evaluated by batched matrix products. An agent's numbers depend
-on nothing of the others':
+with one robot per agent, one rollout buffer with an agent axis, and networks with one set of
+tensors per agent (:mod:`hrl_teach.deep.ppo_networks`). An agent's numbers depend on nothing
+of the others':
 
 * its network slice is initialised from its own ``torch.Generator``, and every random
   number it uses afterwards (exploration, action sampling, minibatch order) comes from its
@@ -114,14 +114,19 @@ on nothing of the others':
 * the summed loss ``Σ_j L_j`` has gradient ``∂L_k/∂θ_k`` on agent k's slice θ_k, because
   θ_k feeds only L_k; gradient-norm clipping is done per agent;
 * Adam is elementwise: each parameter entry's update depends only on that entry's own
-  gradient history (its moments m, v) and the shared step count. So one Adam over the
-  stacked tensors *is* K independent Adams — as long as the agents step together, which
-  lockstep training guarantees. (What Adam could not give per agent is a different
+  gradient history (its moments m, v) and its tensor's step count. So one Adam over the
+  per-agent tensors *is* K independent Adams (an agent without a minibatch has no gradient
+  and Adam skips its tensors). (What Adam could not give per agent is a different
   learning rate: ``learning_rate`` is therefore a shared field.)
 
-So an agent trained alone and the same agent in a batch of five agree up to float rounding
-(``tests/test_ppo.py`` checks it). When an agent stops, its parameters are kept as they
-were (the batch keeps computing for it, and the results ignore what follows).
+So an agent trained alone and the same agent in a batch of five compute the same numbers, and
+more: the same *bits*. Every operation on agent k's numbers is done on its own tensors, of the
+shapes they have for K = 1 (one matrix product per agent and layer, losses, GAE, statistics and
+gradient-norm clipping agent by agent, Adam on per-agent tensors), so no kernel or reduction
+order depends on the batch (``tests/test_ppo_batch_invariance.py``). ``batch_invariant = True``
+lets :mod:`hrl_teach.experiments.engine` split a condition's agents across workers. When an
+agent stops, its parameters are kept as they were (the batch keeps computing for it, and the
+results ignore what follows).
 
 API
 ---
@@ -148,7 +153,7 @@ import torch
 from gymnasium.vector import AutoresetMode
 
 from hrl_teach.deep.checkpoints import config_from_json, read_checkpoint, write_checkpoint
-from hrl_teach.deep.ppo_authors import carried_positions, padded_rows, window_minibatches, window_starts
+from hrl_teach.deep.ppo_authors import carried_positions, window_minibatches, window_starts
 from hrl_teach.deep.ppo_losses import (
     approx_kl,
     categorical_entropy,
@@ -159,7 +164,7 @@ from hrl_teach.deep.ppo_losses import (
     normalize_advantages,
     value_loss,
 )
-from hrl_teach.deep.ppo_networks import INITIALISATIONS, MODEL_SIZES, StackedActorCritic, clip_grad_norm_per_agent_
+from hrl_teach.deep.ppo_networks import INITIALISATIONS, MODEL_SIZES, StackedActorCritic, clip_grad_norm_of_agent_
 from hrl_teach.deep.trainer import TrainingResults
 from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
 from hrl_teach.envs.mazes import RobotGeometry, resolve_maze
@@ -179,7 +184,7 @@ __all__ = [
     "train_ppo",
 ]
 
-_CHECKPOINT_FORMAT = "hrl_teach.ppo/3"
+_CHECKPOINT_FORMAT = "hrl_teach.ppo/4"  # 4: one tensor per agent and layer (batch-invariant arithmetic)
 
 
 class PPOLosses(NamedTuple):
@@ -647,6 +652,22 @@ def _explained_variance(values: torch.Tensor, returns: torch.Tensor) -> torch.Te
     return torch.where(returns_var > 0, 1.0 - residual_var / returns_var, torch.full_like(returns_var, np.nan))
 
 
+class _Minibatch(NamedTuple):
+    """One agent's minibatch: ``obs`` ``(B, D)``; ``actions``, ``logp_old``, ``advantages``, ``returns`` ``(1, B)``."""
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    logp_old: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+
+
+def _mean_statistics(per_agent: list[list[torch.Tensor]]) -> torch.Tensor:
+    """``(6, K)``: each agent's mean over its minibatches of its ``(6,)`` statistics (NaN for an agent with none)."""
+    means = [torch.stack(rows).mean(0) if rows else torch.full((6,), math.nan) for rows in per_agent]
+    return torch.stack(means, dim=1)
+
+
 def _agent_generators(seed: int) -> tuple[torch.Generator, np.random.Generator]:
     """An agent's two generators, both from its seed: torch for the initial weights, numpy for everything after."""
     init_seq, run_seq = np.random.SeedSequence(seed).spawn(2)
@@ -685,6 +706,9 @@ class PPOTrainer:
     (the :class:`ContinuousMazeVectorEnv`, one robot per agent), ``optimizer``.
     """
 
+    batch_invariant = True
+    """Each agent's results are the same bytes alone or in any batch (see the module docstring)."""
+
     def __init__(self, configs: PPOConfig | Sequence[PPOConfig], *, losses: PPOLosses | None = None) -> None:
         self.losses = PPOLosses() if losses is None else losses
         if not isinstance(self.losses, PPOLosses) or not all(callable(f) for f in self.losses):
@@ -715,7 +739,7 @@ class PPOTrainer:
         self.n_actions = n_actions
         self.net = StackedActorCritic(n_agents, obs_dim, cfg.hidden, n_actions, [g for g, _ in generators], cfg.init)
         self.net.to(self.device)
-        # One Adam over the stacked parameters = K independent Adams (elementwise; see the module docstring).
+        # One Adam over every agent's own tensors = K independent Adams (elementwise; see the module docstring).
         self.optimizer = torch.optim.Adam(self.net.parameters(), lr=cfg.learning_rate, eps=cfg.adam_eps, fused=True)
 
         # Per-agent settings as tensors that broadcast against (K, B) or (K,).
@@ -802,7 +826,9 @@ class PPOTrainer:
         else:
             advantages, returns, values = self._advantages()
             stats = self._update(advantages, returns)
-            explained = _explained_variance(values, returns)
+            explained = torch.cat(
+                [_explained_variance(values[k : k + 1], returns[k : k + 1]) for k in range(self.n_agents)]
+            )
         self.iteration += 1
         self._record_update(running, stats, explained)
         for k, frozen in self._frozen.items():  # stopped agents keep the parameters they stopped with
@@ -827,8 +853,7 @@ class PPOTrainer:
             buf.obs[:, t] = obs
             with torch.no_grad():
                 x = self._to_device(obs_tensor[:, t : t + 1])
-                logits = self.net.logits(x)  # (K, 1, A): every agent's s_t at once
-                logp_all = torch.log_softmax(logits[:, 0], dim=-1).cpu().numpy()  # (K, A)
+                logp_all = self._policy_logp(x).cpu().numpy()  # (K, A): every agent's log π(· | s_t)
                 if store_values:
                     buf.values[:, t] = self.net.value(x)[:, 0].cpu().numpy()
             actions = explore_or_sample(np.exp(logp_all), self._epsilon, uniforms[:, t])
@@ -858,6 +883,10 @@ class PPOTrainer:
             # obs is the env's own buffer (copy=False); it is copied into buf.obs at the next step.
         self.obs = obs.copy()
 
+    def _policy_logp(self, x: torch.Tensor) -> torch.Tensor:
+        """``log π_k(· | s)`` of ``(K, 1, D)`` observations, ``(K, A)``, agent by agent."""
+        return torch.stack([torch.log_softmax(self.net.agent_logits(k, x[k]), dim=-1)[0] for k in range(self.n_agents)])
+
     def _final_values(self, final_obs: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """``V_k(final observation)`` where ``mask``, 0 elsewhere (rows are independent, so the fill is harmless)."""
         x = np.zeros((self.n_agents, 1, self.buffer.obs.shape[-1]), dtype=np.float32)
@@ -873,15 +902,28 @@ class PPOTrainer:
             return self.net.value(self._to_device(torch.from_numpy(self.obs).unsqueeze(1)))[:, 0]
 
     def _gae(self, t: dict[str, torch.Tensor], values: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """``(Â, R)`` of ``(K, T)`` arrays ``t`` (rewards, terminated, truncated, bootstrap) by the configured GAE."""
+        """``(Â, R)`` of ``(K, T)`` arrays ``t`` (rewards, terminated, truncated, bootstrap) by the configured GAE.
+
+        Agent by agent on ``(1, T)`` rows, so that no elementwise kernel sees a batch-sized vector.
+        """
+        last_values = self._last_values()
+        pairs = [
+            self._agent_gae(k, {name: x[k : k + 1] for name, x in t.items()}, values[k : k + 1], last_values[k : k + 1])
+            for k in range(self.n_agents)
+        ]
+        return torch.cat([a for a, _ in pairs]), torch.cat([r for _, r in pairs])
+
+    def _agent_gae(
+        self, k: int, t: dict[str, torch.Tensor], values: torch.Tensor, last_value: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Agent k's ``(Â, R)``, ``(1, T)``, by the configured GAE; ``last_value`` is ``V_k(s_T)``, ``(1,)``."""
+        gamma, lam = self._gamma[k : k + 1], self._lam[k : k + 1]
         if self.configs[0].gae == "leaky":
             dones = t["terminated"] | t["truncated"]
-            return self.losses.leaky_gae(t["rewards"], values, dones, self._gamma, self._lam)
-        next_values = torch.cat([values[:, 1:], self._last_values().unsqueeze(1)], dim=1)
+            return self.losses.leaky_gae(t["rewards"], values, dones, gamma, lam)
+        next_values = torch.cat([values[:, 1:], last_value.unsqueeze(1)], dim=1)
         next_values = torch.where(t["truncated"], t["bootstrap"], next_values)  # V(final obs) at truncations
-        return self.losses.gae(
-            t["rewards"], values, next_values, t["terminated"], t["truncated"], self._gamma, self._lam
-        )
+        return self.losses.gae(t["rewards"], values, next_values, t["terminated"], t["truncated"], gamma, lam)
 
     def _advantages(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Steps 2–3: the critic on the whole rollout at once, then GAE. Returns ``(Â, R, V)``, each ``(K, T)``."""
@@ -896,65 +938,71 @@ class PPOTrainer:
         cfg = self.configs[0]
         buf = {name: self._to_device(x) for name, x in self.buffer.tensors().items()}
         n_steps, batch_size = cfg.n_steps, cfg.batch_size
-        agents = torch.arange(self.n_agents, device=self.device).unsqueeze(1)  # (K, 1), to index (K, B) minibatches
-        stats = []
+        stats: list[list[torch.Tensor]] = [[] for _ in range(self.n_agents)]
         for _ in range(cfg.n_epochs):
-            order = torch.from_numpy(np.stack([rng.permutation(n_steps) for rng in self.rngs]))  # (K, T)
-            order = self._to_device(order)
+            orders = [self._to_device(torch.from_numpy(rng.permutation(n_steps))) for rng in self.rngs]
             for start in range(0, n_steps, batch_size):
-                idx = order[:, start : start + batch_size]  # (K, B): agent k's minibatch is its own shuffle
-                obs, actions, logp_old = buf["obs"][agents, idx], buf["actions"][agents, idx], buf["logp"][agents, idx]
-                mb_advantages, mb_returns = advantages[agents, idx], returns[agents, idx]
-                if cfg.normalize_advantage:
-                    mb_advantages = self.losses.normalize(mb_advantages)
-                stats.append(self._minibatch_step(obs, actions, logp_old, mb_advantages, mb_returns))
-        return torch.stack(stats).mean(0)
+                minibatches = []
+                for k, order in enumerate(orders):
+                    idx = order[start : start + batch_size]  # agent k's minibatch is its own shuffle
+                    mb_advantages = advantages[k, idx].unsqueeze(0)
+                    if cfg.normalize_advantage:
+                        mb_advantages = self.losses.normalize(mb_advantages)
+                    minibatches.append(
+                        _Minibatch(
+                            buf["obs"][k, idx],
+                            buf["actions"][k, idx].unsqueeze(0),
+                            buf["logp"][k, idx].unsqueeze(0),
+                            mb_advantages,
+                            returns[k, idx].unsqueeze(0),
+                        )
+                    )
+                for k, row in enumerate(self._minibatch_step(minibatches)):
+                    stats[k].append(row)
+        return _mean_statistics(stats)
 
-    def _minibatch_step(
-        self,
-        obs: torch.Tensor,
-        actions: torch.Tensor,
-        logp_old: torch.Tensor,
-        advantages: torch.Tensor,
-        returns: torch.Tensor,
-        mask: torch.Tensor | None = None,
-    ) -> torch.Tensor:
-        """One gradient step on ``(K, B)`` minibatches; returns ``(6, K)`` statistics (losses, entropy, KL, clip, norm).
+    def _minibatch_step(self, minibatches: Sequence[_Minibatch | None]) -> list[torch.Tensor | None]:
+        """One gradient step for every agent on its own minibatch; returns each agent's ``(6,)`` statistics.
 
-        ``mask`` (``(K, B)`` bool, windows memory only) marks the real entries of rows padded to a
-        common length: the padding gets advantage 0, ``logp = logp_old`` and ``V = R`` (no gradient),
-        so it adds 0 to every mean, and each agent's means are rescaled by ``B / (its real count)``
-        — which is exact for losses that are means over the minibatch, the contract of :class:`PPOLosses`.
+        ``minibatches[k]`` is agent k's (``obs`` ``(B, D)``, the rest ``(1, B)``), or None: then
+        agent k takes no step at all (no gradient, so Adam leaves its tensors and moments alone,
+        as it would alone) and its statistics are None. Statistics: policy and value loss,
+        entropy, approximate KL, clip fraction, gradient norm before clipping.
         """
-        logits = self.net.logits(obs)  # (K, B, A)
-        logp = torch.log_softmax(logits, dim=-1).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-        values = self.net.value(obs)  # (K, B)
-        if mask is None:
-            policy_loss = self.losses.policy(logp, logp_old, advantages, self._clip)  # (K,)
-            v_loss = self.losses.value(values, returns)
+        terms, losses = [], []
+        for k, mb in enumerate(minibatches):
+            if mb is None:
+                terms.append(None)
+                continue
+            logits = self.net.agent_logits(k, mb.obs).unsqueeze(0)  # (1, B, A)
+            logp = torch.log_softmax(logits, dim=-1).gather(-1, mb.actions.unsqueeze(-1)).squeeze(-1)
+            values = self.net.agent_value(k, mb.obs).unsqueeze(0)  # (1, B)
+            policy_loss = self.losses.policy(logp, mb.logp_old, mb.advantages, self._clip[k : k + 1])  # (1,)
+            v_loss = self.losses.value(values, mb.returns)
             entropy = categorical_entropy(logits)
-        else:
-            count = mask.sum(-1).clamp(min=1)
-            scale = mask.shape[-1] / count
-            logp = torch.where(mask, logp, logp_old)
-            advantages = torch.where(mask, advantages, torch.zeros_like(advantages))
-            returns = torch.where(mask, returns, values.detach())
-            policy_loss = self.losses.policy(logp, logp_old, advantages, self._clip) * scale
-            v_loss = self.losses.value(values, returns) * scale
-            entropy = (categorical_entropy(logits.unsqueeze(-2)) * mask).sum(-1) / count  # per-sample entropies
-        loss = policy_loss + self._vf_coef * v_loss - self._ent_coef * entropy  # (K,)
+            losses.append(policy_loss + self._vf_coef[k : k + 1] * v_loss - self._ent_coef[k : k + 1] * entropy)
+            terms.append((logp, policy_loss, v_loss, entropy))
 
-        self.optimizer.zero_grad()
-        loss.sum().backward()  # θ_k feeds only loss_k, so agent k's gradient is ∂loss_k/∂θ_k
-        grad_norm = clip_grad_norm_per_agent_(self.net.parameters(), self._max_grad_norm)
+        self.optimizer.zero_grad()  # grads set to None: an agent without a minibatch is skipped by Adam
+        torch.cat(losses).sum().backward()  # θ_k feeds only loss_k, so agent k's gradient is ∂loss_k/∂θ_k
+        grad_norms = {
+            k: clip_grad_norm_of_agent_([p.grad for p in self.net.agent_parameter_list(k)], self._max_grad_norm[k])
+            for k, t in enumerate(terms)
+            if t is not None
+        }
         self.optimizer.step()
 
+        stats: list[torch.Tensor | None] = []
         with torch.no_grad():
-            logp = logp.detach()
-            kl, clipped = approx_kl(logp, logp_old), clip_fraction(logp, logp_old, self._clip)
-            if mask is not None:
-                kl, clipped = kl * scale, clipped * scale
-            return torch.stack([policy_loss.detach(), v_loss.detach(), entropy.detach(), kl, clipped, grad_norm])
+            for k, (mb, t) in enumerate(zip(minibatches, terms, strict=True)):
+                if t is None:
+                    stats.append(None)
+                    continue
+                logp, policy_loss, v_loss, entropy = (x.detach() for x in t)
+                kl = approx_kl(logp, mb.logp_old)
+                clipped = clip_fraction(logp, mb.logp_old, self._clip[k : k + 1])
+                stats.append(torch.cat([policy_loss, v_loss, entropy, kl, clipped, grad_norms[k].reshape(1)]))
+        return stats
 
     def _windows_update(self) -> tuple[torch.Tensor, torch.Tensor]:
         """``memory="windows"``: append the new steps, GAE over each memory, window minibatches, then carry.
@@ -967,55 +1015,48 @@ class PPOTrainer:
         for k, memory in enumerate(self._memory):
             for name in _MEMORY_FIELDS:
                 memory[name] = np.concatenate([memory[name], getattr(self.buffer, name)[k]])
-        lengths = np.array([len(m["rewards"]) for m in self._memory])
-        width = int(lengths.max())
-        pad = width - lengths  # agent k's position p is column p + pad[k]
-        padded = {}
-        for name in _MEMORY_FIELDS:
-            sample = self._memory[0][name]
-            array = np.zeros((n_agents, width, *sample.shape[1:]), dtype=sample.dtype)
-            for k, memory in enumerate(self._memory):
-                array[k, pad[k] :] = memory[name]
-            padded[name] = array
-        for k in range(n_agents):
-            padded["terminated"][k, : pad[k]] = True
-        mem = {name: self._to_device(torch.from_numpy(array)) for name, array in padded.items()}
-        advantages, returns = self._gae(mem, mem["values"])
+        # Each agent's memory on its own, as (1, n_k) rows: no padding to the longest, so nothing depends on the batch.
+        mems = [
+            {name: self._to_device(torch.from_numpy(array).unsqueeze(0)) for name, array in memory.items()}
+            for memory in self._memory
+        ]
+        last_values = self._last_values()
+        gaes = [self._agent_gae(k, m, m["values"], last_values[k : k + 1]) for k, m in enumerate(mems)]
 
         dones = [m["terminated"] | m["truncated"] for m in self._memory]
         starts = [window_starts(d, cfg.window_length, cfg.recent_windows) for d in dones]
-        agents = torch.arange(n_agents, device=self.device).unsqueeze(1)
-        stats = []
+        stats: list[list[torch.Tensor]] = [[] for _ in range(n_agents)]
         for _ in range(cfg.n_epochs):
             batches = [
-                window_minibatches(s, int(n), cfg.window_length, cfg.batch_size, rng)
-                for s, n, rng in zip(starts, lengths, self.rngs, strict=True)
+                window_minibatches(s, len(d), cfg.window_length, cfg.batch_size, rng)
+                for s, d, rng in zip(starts, dones, self.rngs, strict=True)
             ]
-            # An agent with fewer minibatches than another gets empty ones (zero gradient, but Adam's
-            # momentum still moves it); with the authors' settings every agent has exactly one per epoch.
+            # An agent with fewer minibatches than another takes no step for the missing ones (as alone);
+            # with the authors' settings every agent has exactly one per epoch.
             for j in range(max(len(b) for b in batches)):
-                rows = [b[j] + pad[k] if j < len(b) else np.zeros(0, dtype=np.int64) for k, b in enumerate(batches)]
-                index, real = padded_rows(rows)
-                idx, mask = self._to_device(torch.from_numpy(index)), self._to_device(torch.from_numpy(real))
-                mb_advantages = advantages[agents, idx]
-                if cfg.normalize_advantage:
-                    mb_advantages = mb_advantages.clone()
-                    for k, row in enumerate(rows):
-                        if len(row):
-                            mb_advantages[k, : len(row)] = self.losses.normalize(mb_advantages[k, : len(row)])
-                obs, actions, logp_old = mem["obs"][agents, idx], mem["actions"][agents, idx], mem["logp"][agents, idx]
-                stats.append(self._minibatch_step(obs, actions, logp_old, mb_advantages, returns[agents, idx], mask))
+                minibatches: list[_Minibatch | None] = []
+                for b, m, (advantages, returns) in zip(batches, mems, gaes, strict=True):
+                    if j >= len(b) or len(b[j]) == 0:
+                        minibatches.append(None)
+                        continue
+                    idx = self._to_device(torch.from_numpy(np.asarray(b[j], dtype=np.int64)))
+                    mb_advantages = advantages[:, idx]
+                    if cfg.normalize_advantage:
+                        mb_advantages = self.losses.normalize(mb_advantages)
+                    minibatches.append(
+                        _Minibatch(
+                            m["obs"][0, idx], m["actions"][:, idx], m["logp"][:, idx], mb_advantages, returns[:, idx]
+                        )
+                    )
+                for k, row in enumerate(self._minibatch_step(minibatches)):
+                    if row is not None:
+                        stats[k].append(row)
 
-        explained = torch.stack(
-            [
-                _explained_variance(mem["values"][k : k + 1, pad[k] :], returns[k : k + 1, pad[k] :])[0]
-                for k in range(n_agents)
-            ]
-        )
+        explained = torch.cat([_explained_variance(m["values"], r) for m, (_, r) in zip(mems, gaes, strict=True)])
         for k, (memory, d) in enumerate(zip(self._memory, dones, strict=True)):
             keep = carried_positions(d, cfg.carried_endings, cfg.carried_steps)
             self._memory[k] = {name: array[keep] for name, array in memory.items()}
-        return torch.stack(stats).mean(0), explained
+        return _mean_statistics(stats), explained
 
     # ------------------------------------------------------------------ bookkeeping
     def _end_episode(self, k: int, at_goal: bool, truncated: bool) -> None:

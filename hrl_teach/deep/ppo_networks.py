@@ -25,15 +25,21 @@ four counts at 1024 inputs and 8 actions (see :data:`MODEL_SIZES`):
 
 Batching K agents
 -----------------
-To train K agents (seeds or settings) in lockstep, every layer keeps one weight matrix per
-agent in a ``(K, fan_in, fan_out)`` tensor and one bias in ``(K, 1, fan_out)``; inputs are
-``(K, B, fan_in)``, one batch per agent, and a layer is one ``torch.baddbmm``:
+To train K agents (seeds or settings) in lockstep, every layer keeps K separate weight
+matrices ``W_k`` of shape ``(fan_in, fan_out)`` and biases ``b_k`` of shape ``(1, fan_out)``,
+one pair of tensors per agent, and computes agent by agent with one ``torch.addmm`` each:
 
-    y_k = b_k + x_k W_k        for every agent k, in one call.
+    y_k = b_k + x_k W_k        for k = 0 … K−1, then stacked to ``(K, B, fan_out)``.
 
-Agent k's outputs depend only on agent k's parameters and inputs, so its gradients are
-those it would have alone (``∂(Σ_j L_j)/∂θ_k = ∂L_k/∂θ_k``). Gradient-norm clipping must
-then be done per agent (:func:`clip_grad_norm_per_agent_`): a global norm would couple them.
+Batch invariance: agent k's arithmetic is the same, bit for bit, whatever K is. Its tensors
+have the same shapes for every K, every operation on them is the one it would be alone
+(the same kernel, the same reduction order), and its inputs are copied into fresh memory
+first (BLAS may choose its path by alignment). One batched ``torch.baddbmm`` over stacked
+``(K, fan_in, fan_out)`` weights would be one call instead of K, but it picks kernels and
+reduction orders by K, so an agent's numbers changed in the last bits with its batch, which
+a long run amplifies (``tests/test_ppo_batch_invariance.py``; cost: ``benchmarks/README_ppo.md``).
+Gradient-norm clipping is done per agent (:func:`clip_grad_norm_of_agent_`): a global norm
+would couple the agents.
 
 Initialisation (``init``): ``"orthogonal"`` (the default, our choice, that of
 Stable-Baselines3, so the benchmark compares like with like): orthogonal weights with gain
@@ -62,6 +68,7 @@ __all__ = [
     "StackedLinear",
     "StackedMLP",
     "actor_critic_parameter_count",
+    "clip_grad_norm_of_agent_",
     "clip_grad_norm_per_agent_",
     "mlp_parameter_count",
 ]
@@ -92,26 +99,38 @@ def actor_critic_parameter_count(n_inputs: int, hidden: Sequence[int], n_actions
 
 
 class StackedLinear(nn.Module):
-    """K independent affine maps ``y_k = b_k + x_k W_k``, computed by one ``torch.baddbmm``.
+    """K independent affine maps ``y_k = b_k + x_k W_k``, one ``torch.addmm`` per agent.
 
-    ``weight`` is ``(K, fan_in, fan_out)`` (stored input-major, so no transpose is needed),
-    ``bias`` is ``(K, 1, fan_out)``; ``forward`` maps ``(K, B, fan_in)`` to ``(K, B, fan_out)``.
+    ``weights[k]`` is ``(fan_in, fan_out)`` (input-major, so no transpose is needed) and
+    ``biases[k]`` is ``(1, fan_out)``, separate tensors per agent; ``weight`` and ``bias`` are
+    stacked read-only copies ``(K, fan_in, fan_out)`` and ``(K, 1, fan_out)``. ``forward`` maps
+    ``(K, B, fan_in)`` to ``(K, B, fan_out)``.
     """
 
     def __init__(self, n_agents: int, fan_in: int, fan_out: int) -> None:
         super().__init__()
-        self.weight = nn.Parameter(torch.empty(n_agents, fan_in, fan_out))
-        self.bias = nn.Parameter(torch.zeros(n_agents, 1, fan_out))
+        self.weights = nn.ParameterList(nn.Parameter(torch.empty(fan_in, fan_out)) for _ in range(n_agents))
+        self.biases = nn.ParameterList(nn.Parameter(torch.zeros(1, fan_out)) for _ in range(n_agents))
+
+    @property
+    def weight(self) -> torch.Tensor:
+        """Every agent's weights stacked, ``(K, fan_in, fan_out)`` (a copy)."""
+        return torch.stack([w.detach() for w in self.weights])
+
+    @property
+    def bias(self) -> torch.Tensor:
+        """Every agent's biases stacked, ``(K, 1, fan_out)`` (a copy)."""
+        return torch.stack([b.detach() for b in self.biases])
 
     def reset_parameters(self, generators: Sequence[torch.Generator], gain: float) -> None:
         """Orthogonal weights (gain ``gain``) and zero biases, agent k's drawn from ``generators[k]``."""
-        _, fan_in, fan_out = self.weight.shape
         with torch.no_grad():
-            for k, generator in enumerate(generators):
+            for weight, bias, generator in zip(self.weights, self.biases, generators, strict=True):
+                fan_in, fan_out = weight.shape
                 w = torch.empty(fan_out, fan_in)  # nn.Linear's layout, so the draw is the usual one
                 nn.init.orthogonal_(w, gain=gain, generator=generator)
-                self.weight[k].copy_(w.T)
-            self.bias.zero_()
+                weight.copy_(w.T)
+                bias.zero_()
 
     def reset_parameters_torch_default(self, generators: Sequence[torch.Generator]) -> None:
         """``nn.Linear``'s own initialisation, agent k's drawn from ``generators[k]``.
@@ -121,19 +140,28 @@ class StackedLinear(nn.Module):
         this order in ``nn.Linear``'s ``(fan_out, fan_in)`` layout, so the numbers are those an
         ``nn.Linear`` would get from the same generator.
         """
-        _, fan_in, fan_out = self.weight.shape
-        bound = 1.0 / math.sqrt(fan_in)
         with torch.no_grad():
-            for k, generator in enumerate(generators):
+            for weight, bias, generator in zip(self.weights, self.biases, generators, strict=True):
+                fan_in, fan_out = weight.shape
+                bound = 1.0 / math.sqrt(fan_in)
                 w = torch.empty(fan_out, fan_in)
                 nn.init.kaiming_uniform_(w, a=math.sqrt(5.0), generator=generator)
-                self.weight[k].copy_(w.T)
+                weight.copy_(w.T)
                 b = torch.empty(fan_out)
                 nn.init.uniform_(b, -bound, bound, generator=generator)
-                self.bias[k, 0].copy_(b)
+                bias[0].copy_(b)
+
+    def agent_forward(self, k: int, x: torch.Tensor) -> torch.Tensor:
+        """Agent k's ``b_k + x W_k`` of ``(B, fan_in)`` inputs."""
+        return torch.addmm(self.biases[k], x, self.weights[k])
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.baddbmm(self.bias, x, self.weight)
+        return torch.stack([self.agent_forward(k, _fresh(x[k])) for k in range(len(self.weights))])
+
+
+def _fresh(x: torch.Tensor) -> torch.Tensor:
+    """A copy of ``x`` in newly allocated memory: the same alignment for every agent, whatever its batch."""
+    return x.clone(memory_format=torch.contiguous_format)
 
 
 class StackedMLP(nn.Module):
@@ -143,6 +171,7 @@ class StackedMLP(nn.Module):
         super().__init__()
         if len(sizes) < 2:
             raise ValueError(f"an MLP needs at least an input and an output size, got {list(sizes)}")
+        self.n_agents = n_agents
         self.layers = nn.ModuleList(StackedLinear(n_agents, fan_in, fan_out) for fan_in, fan_out in pairwise(sizes))
 
     def reset_parameters(
@@ -157,11 +186,16 @@ class StackedMLP(nn.Module):
             layer.reset_parameters(generators, gain=math.sqrt(2.0))
         self.layers[-1].reset_parameters(generators, gain=output_gain)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def agent_forward(self, k: int, x: torch.Tensor) -> torch.Tensor:
+        """Agent k's network on ``(B, sizes[0])`` inputs (copied first, see :func:`_fresh`)."""
         *hidden, last = self.layers
+        x = _fresh(x)
         for layer in hidden:
-            x = torch.relu(torch.baddbmm(layer.bias, x, layer.weight))
-        return torch.baddbmm(last.bias, x, last.weight)
+            x = torch.relu(layer.agent_forward(k, x))
+        return last.agent_forward(k, x)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.stack([self.agent_forward(k, x[k]) for k in range(self.n_agents)])
 
 
 class StackedActorCritic(nn.Module):
@@ -210,33 +244,63 @@ class StackedActorCritic(nn.Module):
         """State values ``(K, B)`` of observations ``(K, B, n_inputs)``."""
         return self.critic(obs).squeeze(-1)
 
+    def agent_logits(self, k: int, obs: torch.Tensor) -> torch.Tensor:
+        """Agent k's action logits ``(B, n_actions)`` of its observations ``(B, n_inputs)``."""
+        return self.actor.agent_forward(k, obs)
+
+    def agent_value(self, k: int, obs: torch.Tensor) -> torch.Tensor:
+        """Agent k's state values ``(B,)`` of its observations ``(B, n_inputs)``."""
+        return self.critic.agent_forward(k, obs).squeeze(-1)
+
+    def _agent_tensors(self, k: int) -> dict[str, torch.Tensor]:
+        """Agent k's own parameter tensors, by the name of the stacked parameter (``actor.layers.0.weight``, …)."""
+        tensors = {}
+        for prefix, mlp in (("actor", self.actor), ("critic", self.critic)):
+            for i, layer in enumerate(mlp.layers):
+                tensors[f"{prefix}.layers.{i}.weight"] = layer.weights[k]
+                tensors[f"{prefix}.layers.{i}.bias"] = layer.biases[k]
+        return tensors
+
+    def agent_parameter_list(self, k: int) -> list[nn.Parameter]:
+        """Agent k's parameters (the tensors its optimiser steps and its gradient clipping sees)."""
+        return list(self._agent_tensors(k).values())
+
     def parameters_per_agent(self) -> int:
         """Parameters of one agent (actor + critic)."""
         return sum(p.numel() for p in self.parameters()) // self.n_agents
 
     def agent_parameters(self, k: int) -> dict[str, torch.Tensor]:
-        """A copy of agent ``k``'s slices, by parameter name."""
-        return {name: p.detach()[k].clone() for name, p in self.named_parameters()}
+        """A copy of agent ``k``'s parameters by name (as in :meth:`named_parameters` of a stacked layer)."""
+        return {name: p.detach().clone() for name, p in self._agent_tensors(k).items()}
 
     def load_agent_parameters(self, k: int, slices: dict[str, torch.Tensor]) -> None:
         """Write agent ``k``'s slices (as returned by :meth:`agent_parameters`) back."""
         with torch.no_grad():
-            for name, p in self.named_parameters():
-                p[k].copy_(slices[name])
+            for name, p in self._agent_tensors(k).items():
+                p.copy_(slices[name])
+
+
+def clip_grad_norm_of_agent_(grads: Sequence[torch.Tensor], max_norm: float | torch.Tensor) -> torch.Tensor:
+    """Scale one agent's gradients so that their global norm is at most ``max_norm``; returns the norm before.
+
+    ``‖g‖ = sqrt(Σ_p ‖g_p‖²)`` over the agent's tensors, each multiplied by
+    ``min(1, max_norm / (‖g‖ + 1e-6))``: the formula of ``torch.nn.utils.clip_grad_norm_``.
+    ``inf`` disables clipping. The same operations for every agent, whatever its batch.
+    """
+    norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in grads]))
+    scale = (torch.as_tensor(max_norm, dtype=norm.dtype, device=norm.device) / (norm + 1e-6)).clamp(max=1.0)
+    for g in grads:
+        g.mul_(scale)
+    return norm
 
 
 def clip_grad_norm_per_agent_(parameters: Iterable[torch.Tensor], max_norm: torch.Tensor) -> torch.Tensor:
-    """Scale each agent's gradient so that its own global norm is at most ``max_norm[k]``; returns the norms.
+    """Clip stacked ``(K, …)`` gradients agent by agent (:func:`clip_grad_norm_of_agent_` on each slice ``[k]``).
 
     For agent k, ``‖g_k‖ = sqrt(Σ_p ‖∂L_k/∂p[k]‖²)`` over all its slices ``p[k]``, and its
-    gradients are multiplied by ``min(1, max_norm[k] / (‖g_k‖ + 1e-6))`` — the formula of
-    ``torch.nn.utils.clip_grad_norm_``, applied agent by agent, so that one agent's large
-    gradient never shrinks another's. ``max_norm`` is ``(K,)``; ``inf`` disables clipping.
+    gradients are multiplied by ``min(1, max_norm[k] / (‖g_k‖ + 1e-6))``, so that one agent's
+    large gradient never shrinks another's. ``max_norm`` is ``(K,)``; returns the ``(K,)`` norms.
     """
     grads = [p.grad for p in parameters if p.grad is not None]
-    per_tensor = torch.stack([torch.linalg.vector_norm(g.flatten(1), dim=1) for g in grads])  # (n_tensors, K)
-    norms = torch.linalg.vector_norm(per_tensor, dim=0)  # (K,): sqrt of the sum of squares over all tensors
-    scale = (max_norm / (norms + 1e-6)).clamp(max=1.0)
-    for g in grads:
-        g.mul_(scale.view(-1, *([1] * (g.dim() - 1))))
-    return norms
+    n_agents = grads[0].shape[0]
+    return torch.stack([clip_grad_norm_of_agent_([g[k] for g in grads], max_norm[k]) for k in range(n_agents)])
