@@ -23,7 +23,7 @@ of the process (``time.process_time``), so other jobs on a shared machine slow t
 clock more than the numbers; wall seconds are printed beside them for the reproduction.
 ``× plain`` = plain-Python time / jitted time.
 
-The goal-switch reproduction (:mod:`hrl_teach.tabular.bacon2017`, paper preset: OC with 4
+The goal-switch reproduction (:mod:`hrl_teach.experiments.classic_bacon2017`, paper preset: OC with 4
 and 8 options, AC-PG and SARSA(0), 2000 episodes per run, goal switch after 1000) is
 timed per learner on ``--runs`` runs; runs are independent and identically distributed, so
 ``350 / runs`` times that is the extrapolated full reproduction (labelled as such).
@@ -53,9 +53,9 @@ import numba
 import numpy as np
 
 from hrl_teach.envs.grid import GridMaze
+from hrl_teach.experiments.classic_bacon2017 import LEARNERS, run_goal_switch
 from hrl_teach.tabular import td
 from hrl_teach.tabular.actor_critic import actor_critic
-from hrl_teach.tabular.bacon2017 import LEARNERS, run_goal_switch
 from hrl_teach.tabular.intra_option import intra_option_model_learning, intra_option_q_learning
 from hrl_teach.tabular.model import grid_model
 from hrl_teach.tabular.option_critic import bacon_code_dynamics, option_critic

@@ -288,7 +288,7 @@ def test_chapter_runs_top_to_bottom(path: Path, kernel_specs: KernelSpecManager,
     nb = nbformat.read(path, as_version=4)
     done = execute(nb, kernel_specs, path.name, cwd=CHAPTER_DIR, timeout=CHAPTER_CELL_TIMEOUT)
     save_executed(done, path)
-    assert list(tmp_path.glob("*-fast/*/checkpoint.pt")), f"{path.name} did not train into HRL_TEACH_RESULTS"
+    assert list(tmp_path.glob("*-fast*/**/checkpoint.pt")), f"{path.name} did not train into HRL_TEACH_RESULTS"
     images = sum("image/png" in out.get("data", {}) for cell in done.cells for out in cell.get("outputs", []))
     assert images >= 2, f"{path.name}: expected its figures, found {images} images"
     tables = [

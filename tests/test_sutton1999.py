@@ -17,12 +17,6 @@ def test_default_outdir_is_the_repository_figures_folder():
     assert default_figures_dir() == Path(hrl_teach.__file__).resolve().parents[1] / "figures"
 
 
-def test_the_old_import_path_is_the_same_module():
-    from hrl_teach.tabular import sutton1999
-
-    assert sutton1999 is paper
-
-
 def test_paper_constants():
     assert paper.G1 == (7, 9) and paper.GAMMA == 0.9 and paper.EPSILON == 0.1
     assert paper.ALPHAS_FIG6[("G1", "H")] == 1 / 16 and paper.ALPHAS_FIG6[("G2", "A∪H")] == 1 / 4

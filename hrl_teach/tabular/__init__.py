@@ -13,9 +13,11 @@ module                 what it holds
 ``intra_option``       intra-option Q-learning and intra-option model learning
 ``option_critic``      tabular Option-Critic (Bacon, Harb & Precup 2017, Algorithm 1)
 ``actor_critic``       the AC-PG baseline
-``sutton1999``         the figures of Sutton et al. (1999), one function each
-``bacon2017``          the goal-switch experiment and termination maps of Bacon et al. (2017)
 =====================  ==========================================================================
+
+The reproductions of Sutton et al. (1999) and Bacon et al. (2017) that use these learners live
+beside the paper's experiments: :mod:`hrl_teach.experiments.classic_sutton1999` and
+:mod:`hrl_teach.experiments.classic_bacon2017`.
 
 The most used functions are re-exported here; the modules hold the rest. (The learners
 ``option_critic.option_critic`` and ``actor_critic.actor_critic`` are not re-exported: a
