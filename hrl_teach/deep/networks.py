@@ -1,6 +1,6 @@
 r"""The Option-Critic network of the paper, for one agent and for K agents at once.
 
-The network (spec §5, the authors' code)
+The network (docs/paper_setup.md §5, the authors' code)
 ----------------------------------------
 ::
 
@@ -78,7 +78,7 @@ __all__ = [
     "sparse_linear",
 ]
 
-#: The robot's 8 compass headings (spec §1).
+#: The robot's 8 compass headings (docs/paper_setup.md §1).
 N_ACTIONS = 8
 
 

@@ -1,4 +1,4 @@
-r"""The Option-Critic update rules as small pure functions (the authors' agent, spec §5).
+r"""The Option-Critic update rules as small pure functions (the authors' agent, docs/paper_setup.md §5).
 
 Every function takes tensors and returns tensors; none holds state, none draws random
 numbers. Leading axes are free: the trainer calls them with shape ``(K, B)`` (K agents, a

@@ -1,4 +1,4 @@
-"""PPO as the paper ran it (spec §7): clipped objective, GAE, separate actor and critic, ε-random exploration.
+"""PPO as the paper ran it (docs/paper_setup.md §7): clipped objective, GAE, separate actor and critic, ε-random.
 
 Background
 ----------
@@ -26,7 +26,7 @@ Pseudocode (what :meth:`PPOTrainer.iterate` does, in this order)
 -------------------------------------------------------------------
 ::
 
-    for iteration = 1, 2, … until every agent has stopped (PPOStopping, spec §8):
+    for iteration = 1, 2, … until every agent has stopped (PPOStopping, docs/paper_setup.md §8):
       1. rollout   for t = 0 … n_steps − 1, all K robots at once:
                      with probability ε_k a uniformly random action, else a_t ~ π_k(· | s_t)
                      store s_t, a_t, log π_k(a_t | s_t), r_t, terminated_t, truncated_t
@@ -46,7 +46,7 @@ setting                value               source and reason
 =====================  ==================  =================================================
 network                V4, separate        the paper: in → 256 → 512 → 512 → out, ReLU
                        actor and critic    (1,317,897 parameters at 1024 inputs)
-Adam step size         3e-4                the paper (spec §7)
+Adam step size         3e-4                the paper (docs/paper_setup.md §7)
 clip ε, GAE λ, γ       0.2, 0.95, 0.99     the paper
 epochs, minibatch      4, 32               the paper
 n_steps                2048                SB3's default; about two full-horizon episodes
@@ -58,11 +58,11 @@ advantages             normalised per      SB3's default
 value clipping         none                SB3's default
 initial weights        orthogonal, gains   SB3's; a nearly uniform first policy
                        √2 / 0.01 / 1
-ε levels               0.9, 0.8, 0.5, 0.2  the authors' scripts (spec §7)
+ε levels               0.9, 0.8, 0.5, 0.2  the authors' scripts (docs/paper_setup.md §7)
 ε thresholds           mean of 20          our choice, see :class:`EpsilonSchedule`
                        episodes < 500,
                        200, 100 steps
-stopping               20 episodes < 50    spec §8 (:class:`PPOStopping`), cap 500,000
+stopping               20 episodes < 50    docs/paper_setup.md §8 (:class:`PPOStopping`), cap 500,000
 =====================  ==================  =================================================
 
 Following SB3 where the paper is silent keeps the benchmark against SB3 a comparison of
@@ -212,7 +212,7 @@ class PPOLosses(NamedTuple):
 class PPOConfig:
     """One PPO agent: its environment, network, update settings, exploration, stopping rule and seed.
 
-    Defaults are the paper's where it gives them (spec §7: Adam 3e-4, clip 0.2, λ 0.95,
+    Defaults are the paper's where it gives them (docs/paper_setup.md §7: Adam 3e-4, clip 0.2, λ 0.95,
     γ 0.99, 4 epochs, minibatch 32, the network V4) and Stable-Baselines3's PPO defaults
     elsewhere (n_steps 2048, vf_coef 0.5, ent_coef 0, max_grad_norm 0.5, Adam ε 1e-5,
     per-minibatch advantage normalisation). The ε thresholds are our choice (see
@@ -226,16 +226,18 @@ class PPOConfig:
     maze: str = "four_rooms"
     """A maze name of :data:`hrl_teach.envs.mazes.MAZE_NAMES`."""
     observation: str = "place_cells"
-    """What the networks see (spec §3): ``"place_cells"`` (default), ``"xy"``, ``"lidar"`` or parts joined by ``+``."""
+    """What the networks see (docs/paper_setup.md §3): ``"place_cells"`` (default), ``"xy"``, ``"lidar"``, or parts
+    joined by ``+``."""
     reward: str = "paper"
-    """Reward preset (spec §4, :data:`hrl_teach.envs.rewards.REWARD_PRESETS`): ``"paper"`` (time limit is
+    """Reward preset (docs/paper_setup.md §4, :data:`hrl_teach.envs.rewards.REWARD_PRESETS`): ``"paper"`` (time limit is
     truncation), ``"fairis"`` (the OC code's, time limit terminal) or ``"fairis_ppo"`` (the authors' PPO
     environment, §10: −1 per step, −2 blocked, +100 at the goal, 0 at the time limit, which counts as done;
     fairis preset)."""
     max_episode_steps: int | None = 1000
-    """Horizon of an episode, reported by the env as truncation (spec §1: 1000; the authors' PPO, §10: 2500)."""
+    """Horizon of an episode, reported by the env as truncation (docs/paper_setup.md §1: 1000; the authors' PPO,
+    §10: 2500)."""
     place_cell_radius: float = 0.4
-    """Place-cell radius r in metres (spec §3)."""
+    """Place-cell radius r in metres (docs/paper_setup.md §3)."""
     step_length: float = 0.5
     """Metres of one unobstructed move (:class:`~hrl_teach.envs.mazes.RobotGeometry`): the code asks for 0.5,
     Webots drove 0.40–0.45 (§10); fairis 0.42, the middle of that range."""
@@ -293,7 +295,7 @@ class PPOConfig:
     max_grad_norm: float = 0.5
     """Clip each agent's gradient to this global norm (SB3 default); ``inf`` disables clipping (fairis)."""
 
-    # --- exploration (spec §7)
+    # --- exploration (docs/paper_setup.md §7)
     epsilon_levels: tuple[float, ...] = (0.9, 0.8, 0.5, 0.2)
     """Probabilities of a uniformly random action, in the order they are used."""
     epsilon_thresholds: tuple[float, ...] = (500.0, 200.0, 100.0)
@@ -316,7 +318,7 @@ class PPOConfig:
     """Behaviour log-probability stored for a random (ε) action: ``"policy"`` (log π(a | s), so the ratio starts
     at 1) or ``"uniform"`` (fairis: log(1/8), what the authors' script stored)."""
 
-    # --- stopping (spec §8)
+    # --- stopping (docs/paper_setup.md §8)
     stop_threshold: int = 50
     """PPO stops when the last ``stop_window`` episodes were all shorter than this many steps."""
     stop_window: int = 20
@@ -428,7 +430,7 @@ AGENT_FIELDS: tuple[str, ...] = (
 
 @dataclass
 class EpsilonSchedule:
-    """The probability ε of a random action, stepping down as episodes get shorter (spec §7).
+    """The probability ε of a random action, stepping down as episodes get shorter (docs/paper_setup.md §7).
 
     ε starts at ``levels[0]``; once ``window`` consecutive episodes played at level i have a
     mean length below ``thresholds[i]``, ε moves to ``levels[i + 1]`` and the window starts

@@ -27,7 +27,7 @@ The three ways a step can end the data for a return, named apart:
 * the **end of the rollout** — nothing ended: ``V(s_T)`` of the next observation is
   bootstrapped and ``Â_T = 0``.
 
-Treating truncation as termination (a common bug, and what the authors' code did, spec §4)
+Treating truncation as termination (a common bug, and what the authors' code did, docs/paper_setup.md §4)
 tells the critic that the state at step 1000 is worth nothing more than its last reward.
 
 The authors' PPO (docs/paper_setup.md §10) computed a different, *leaky* GAE

@@ -2,7 +2,7 @@
 
 Background
 ----------
-The paper's PPO (spec §7) has two separate multilayer perceptrons with ReLU: an actor
+The paper's PPO (docs/paper_setup.md §7) has two separate multilayer perceptrons with ReLU: an actor
 ``in → 256 → 512 → 512 → 8`` giving the logits of the 8 compass actions, and a critic
 ``in → 256 → 512 → 512 → 1`` giving V(s). With ``in = 1024`` place cells that is
 
