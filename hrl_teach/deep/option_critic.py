@@ -132,6 +132,12 @@ class OptionCriticTrainer:
     ``device`` must be the CPU (see :func:`_check_device`).
     """
 
+    batch_invariant = True
+    """Each agent's numbers are the same alone or in any batch (every agent has its own random
+    generators, and both backends compute an agent's step from its own slices only:
+    ``tests/test_deep_option_critic.py::test_one_agent_alone_equals_the_same_agent_in_a_batch_of_five_for_20000_steps``),
+    so the experiment engine may split a condition's agents into chunks."""
+
     def __init__(
         self, configs: OptionCriticConfig | Sequence[OptionCriticConfig], device: str | torch.device = "cpu"
     ) -> None:
