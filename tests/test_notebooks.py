@@ -251,7 +251,7 @@ def test_notebook_runs_top_to_bottom(path: Path, mode: str, kernel_specs: Kernel
     else:
         nb = student_edition(nb, path.name)
     done = execute(nb, kernel_specs, f"{path.name} ({mode})")
-    if mode == "shipped":
+    if mode == "student":  # the edition the website shows
         save_executed(done, path)
     results = check_results(done)
     assert len(results) == len(names), f"expected one displayed check per exercise {names}, found {results}"

@@ -33,7 +33,13 @@ from pathlib import Path
 
 import nbformat
 
-from hrl_teach.course.editions import course_sources, edition, reference_fingerprints, reference_names
+from hrl_teach.course.editions import (
+    course_sources,
+    edition,
+    is_solution,
+    reference_fingerprints,
+    reference_names,
+)
 from hrl_teach.errors import UserError
 
 __all__ = ["PARTS", "build_site", "execute_course", "find_mathjax", "stage_book"]
@@ -104,7 +110,10 @@ def load_executed(root: Path, executed: Path) -> dict[Path, nbformat.NotebookNod
             missing.append(str(rel))
             continue
         nb = nbformat.read(copy, as_version=4)
-        if _cells_signature(nb) != _cells_signature(nbformat.read(path, as_version=4)):
+        source = nbformat.read(path, as_version=4)
+        # the tests execute the student edition: the same cells less the solution ones
+        student = nbformat.v4.new_notebook(cells=[c for c in source.cells if not is_solution(c)])
+        if _cells_signature(nb) not in (_cells_signature(source), _cells_signature(student)):
             raise UserError(
                 f"{copy} is stale (its cells differ from {rel}); re-run the tests with "
                 f"HRL_TEACH_EXECUTED={executed} or build without --executed"
