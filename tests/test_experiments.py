@@ -182,9 +182,11 @@ def test_experiment_runs_writes_its_tables_and_reads_a_finished_run_back(tmp_pat
 def test_an_interrupted_experiment_finishes_the_missing_conditions_only(tmp_path):
     conditions = exp2.conditions(TINY)
     first, _ = run_conditions(conditions[:1], tmp_path, progress=False)  # "interrupted" after one condition
-    stamp = (tmp_path / conditions[0].name / "checkpoint.pt").stat().st_mtime_ns
+    checkpoints = sorted((tmp_path / conditions[0].name).glob("*/checkpoint.pt"))  # one per shard of agents
+    assert checkpoints
+    stamps = [p.stat().st_mtime_ns for p in checkpoints]
     agents, episodes = run_conditions(conditions, tmp_path, progress=False)
-    assert (tmp_path / conditions[0].name / "checkpoint.pt").stat().st_mtime_ns == stamp
+    assert [p.stat().st_mtime_ns for p in checkpoints] == stamps  # the finished condition is read back
     assert list(agents.condition.unique()) == [c.name for c in conditions]
     pd.testing.assert_frame_equal(agents[agents.condition == conditions[0].name].reset_index(drop=True), first)
     assert set(episodes.variant) == {"learned", "every_step"}
