@@ -20,7 +20,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -469,35 +469,83 @@ def _readable_number(value: float) -> str:
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.4g}"
 
 
-def _cmd_experiment(args: argparse.Namespace) -> int:
+def _scale_from_args(args: argparse.Namespace) -> Any:
+    """The experiment scale the command line asks for (``--fast``, ``--runs``, ``--seeds``, ``--step-cap``, ...)."""
     from dataclasses import replace
 
+    from hrl_teach.experiments.base import Scale, default_scale
+
+    scale = Scale.fast() if args.fast else default_scale()
+    overrides = {}
+    if args.seeds is not None and args.runs is not None:
+        raise ValueError("give --seeds (the seeds themselves) or --runs (seeds 0 … N − 1), not both")
+    if args.runs is not None:
+        scale = scale.with_runs(args.runs)
+    if args.seeds is not None:
+        overrides["seeds"] = tuple(args.seeds)
+    if args.step_cap is not None:
+        overrides["step_cap"] = args.step_cap
+    if overrides:
+        scale = replace(scale, name=f"{scale.name}-custom", **overrides)
+    return replace(scale, preset=getattr(args, "preset", "default"), step_length=getattr(args, "step_length", None))
+
+
+def _print_experiment(number: int, result: Any) -> None:
+    from hrl_teach.stats import judging_words
+
+    print(f"\nExperiment {number}: {result.scale.tag} → {result.out_dir}")
+    print(result.paper_table.to_string(index=False))
+    for row in result.claims.itertuples(index=False):
+        print(
+            f"  {row.verdict.symbol} {row.claim} — {row.metric}: ours {row.ours}, "
+            f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.reason}"
+        )
+        if judged := judging_words(row._asdict()):
+            print(f"      {judged}")
+    print(f"  (tables, claims and summary.png in {result.out_dir})", flush=True)
+
+
+def _short(text: Any, width: int) -> str:
+    text = "—" if text is None or text == "" or (isinstance(text, float) and text != text) else str(text)
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
+def _print_summary(results: list[tuple[int, Any]]) -> None:
+    """One screen: every claim of every experiment run, the paper's numbers beside ours, the verdict."""
+    from collections import Counter
+
+    from hrl_teach.verdict import Verdict
+
+    print("\nSummary (✓ agrees · ~ same direction, not significant · ? inconclusive · ! underpowered · ✗ differs)")
+    print(f"  {'exp':<3} {'claim':<58} {'paper':>19} {'ours':>19}  verdict")
+    counts: Counter = Counter()
+    for number, result in results:
+        for row in result.claims.itertuples(index=False):
+            counts[row.verdict] += 1
+            print(
+                f"  {number:<3} {_short(row.claim, 58):<58} {_short(row.paper, 19):>19} {_short(row.ours, 19):>19}  "
+                f"{row.verdict.symbol}"
+            )
+    total = sum(counts.values())
+    said = ", ".join(f"{counts[v]} {v.symbol}" for v in Verdict if counts[v])
+    conclusive = total - counts[Verdict.INCONCLUSIVE] - counts[Verdict.UNDERPOWERED]
+    print(f"  {total} claims: {said}; {conclusive} of {total} conclusive (neither ? nor !)", flush=True)
+
+
+def _cmd_experiment(args: argparse.Namespace) -> int:
     import matplotlib
     import pandas as pd
 
     matplotlib.use("Agg")
 
-    from hrl_teach.experiments.base import Scale, default_results_dir, default_scale
+    from hrl_teach.experiments.base import ExperimentJob, default_results_dir, run_experiments
     from hrl_teach.experiments.engine import EngineSpec, using_engine
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
     from hrl_teach.paths import default_figures_dir
-    from hrl_teach.stats import judging_words
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
     try:
-        scale = Scale.fast() if args.fast else default_scale()
-        overrides = {}
-        if args.seeds is not None and args.runs is not None:
-            raise ValueError("give --seeds (the seeds themselves) or --runs (seeds 0 … N − 1), not both")
-        if args.runs is not None:
-            scale = scale.with_runs(args.runs)
-        if args.seeds is not None:
-            overrides["seeds"] = tuple(args.seeds)
-        if args.step_cap is not None:
-            overrides["step_cap"] = args.step_cap
-        if overrides:
-            scale = replace(scale, name=f"{scale.name}-custom", **overrides)
-        scale = replace(scale, preset=args.preset, step_length=args.step_length)
+        scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)
     except (TypeError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
@@ -505,37 +553,90 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
+    jobs = []
+    for number in numbers:
+        module = get_experiment(number)
+        folder = default_results_dir(module.NAME, scale, args.out)
+        if args.fresh and folder.exists():
+            shutil.rmtree(folder)
+        print(
+            f"Experiment {number}: {EXPERIMENTS[number][1]} ({scale.tag}: {len(scale.seeds)} seeds, "
+            f"cap {scale.step_cap:,} steps) → {folder}",
+            flush=True,
+        )
+        jobs.append(ExperimentJob(module, scale, folder))
+    if len(jobs) > 1:
+        print(f"(the {len(jobs)} experiments train together, one pool of tasks over {spec.n_workers} workers)")
+    by_module = {job.module.NAME: number for job, number in zip(jobs, numbers, strict=True)}
+    done: list[tuple[int, Any]] = []
+
+    def report(result: Any) -> None:
+        number = by_module[result.name]
+        if scale.tag == "paper" and not args.out:  # the paper's scale and preset: also the checkout's figures/
+            default_figures_dir().mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(result.path, default_figures_dir() / f"{result.name}.png")
+        _print_experiment(number, result)
+        done.append((number, result))
+
     with (
         pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", _readable_number),
         using_engine(spec),
     ):
-        for number in numbers:
-            module = get_experiment(number)
-            folder = default_results_dir(module.NAME, scale, args.out)
-            if args.fresh and folder.exists():
-                shutil.rmtree(folder)
-            print(
-                f"\nExperiment {number}: {EXPERIMENTS[number][1]} ({scale.tag}: {len(scale.seeds)} seeds, "
-                f"cap {scale.step_cap:,} steps) → {folder}",
-                flush=True,
-            )
-            try:
-                result = module.run(scale, folder, progress=not args.quiet)
-            except FileExistsError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                return 2
-            if scale.tag == "paper" and not args.out:  # the paper's scale and preset: also the checkout's figures/
-                default_figures_dir().mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(result.path, default_figures_dir() / f"{module.NAME}.png")
-            print(result.paper_table.to_string(index=False))
-            for row in result.claims.itertuples(index=False):
-                print(
-                    f"  {row.verdict.symbol} {row.claim} — {row.metric}: ours {row.ours}, "
-                    f"paper {row.paper or '—'}; p = {row.p_value:.3g} (paper {row.paper_p:.3g}); {row.reason}"
-                )
-                if judged := judging_words(row._asdict()):
-                    print(f"      {judged}")
-            print(f"  (tables, claims and summary.png in {folder})")
+        try:
+            run_experiments(jobs, progress=not args.quiet, on_result=report)
+        except FileExistsError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    if len(done) > 1:
+        _print_summary(done)
+    return 0
+
+
+def _cmd_ablation(args: argparse.Namespace) -> int:
+    import matplotlib
+    import pandas as pd
+
+    matplotlib.use("Agg")
+
+    from hrl_teach.experiments.ablations import ABLATIONS, ablation_rows, get_ablation, row_words, run_ablation
+    from hrl_teach.experiments.engine import EngineSpec, using_engine
+
+    if args.name == "list":
+        for ablation in ABLATIONS.values():
+            print(f"{ablation.name:<22} experiment {ablation.experiment}: {ablation.question}")
+            print(f"{'':<22} switches: {', '.join(ablation.groups)}")
+        return 0
+    try:
+        ablation = get_ablation(args.name)
+        scale = _scale_from_args(args)
+        spec = EngineSpec(args.engine, args.workers, args.address)
+        rows = ablation_rows(ablation, scale)
+        chosen = args.rows or list(rows)
+    except (TypeError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    if args.dry_run:
+        for row in rows:
+            mark = "run" if row in chosen else "skip"
+            print(f"  [{mark}] {row:<24} {row_words(row)}")
+        return 0
+    import torch
+
+    torch.set_num_threads(args.threads)
+    out = None
+    if args.out:
+        out = Path(args.out) / "ablations" / f"{ablation.name}-{scale.tag}"
+    print(f"Ablation {ablation.name} (experiment {ablation.experiment}): {ablation.question}")
+    print(f"  rows: {', '.join(chosen)}; {len(scale.seeds)} seeds, cap {scale.step_cap:,} steps", flush=True)
+    with pd.option_context("display.width", 160), using_engine(spec):
+        try:
+            result = run_ablation(ablation.name, scale, out, rows=chosen, progress=not args.quiet)
+        except FileExistsError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+    print()
+    print(result.markdown())
+    print(f"(ablation.csv and ablation.md in {result.out_dir})")
     return 0
 
 
@@ -634,6 +735,27 @@ def build_parser() -> argparse.ArgumentParser:
     )
     experiment.add_argument("--address", help="the Dask scheduler to use, e.g. tcp://host:8786 (with --engine dask)")
     experiment.set_defaults(func=_cmd_experiment)
+    ablation = sub.add_parser(
+        "ablation",
+        help="which of the authors' differences moves a claim we disagree on (hrl-teach ablation list)",
+        description="Run one experiment once per row: today's defaults, each relevant switch of the authors' code "
+        "alone (docs/paper_setup.md §10), and all of them (preset fairis); print each claim per row. "
+        "Resumable like experiment; results in OUT/ablations/<name>-<scale>/.",
+    )
+    ablation.add_argument("name", help="the ablation (list: show them)")
+    ablation.add_argument("--rows", nargs="+", help="only these rows (default: all; --dry-run lists them)")
+    ablation.add_argument("--dry-run", action="store_true", help="list the rows and what each switches, train nothing")
+    ablation.add_argument("--fast", action="store_true", help="the fast scale (also HRL_TEACH_FAST=1)")
+    ablation.add_argument("--seeds", type=int, nargs="+", help="override the scale's seeds")
+    ablation.add_argument("--runs", type=_positive_int, help="seeds 0 … N−1 per condition")
+    ablation.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
+    ablation.add_argument("--out", help="results root (default: the checkout's results/)")
+    ablation.add_argument("--quiet", action="store_true", help="no progress bars")
+    ablation.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
+    ablation.add_argument("--workers", type=_positive_int, help="tasks trained at once (default: every core)")
+    ablation.add_argument("--engine", choices=("local", "dask"), default="local", help="as for experiment")
+    ablation.add_argument("--address", help="the Dask scheduler to use (with --engine dask)")
+    ablation.set_defaults(func=_cmd_ablation)
     homework = sub.add_parser(
         "homework",
         help="check or grade exercises (python -m hrl_teach.homework)",

@@ -35,7 +35,7 @@ from matplotlib.figure import Figure
 from hrl_teach.budget import fast_mode
 from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.errors import UserError
-from hrl_teach.experiments.presets import check_preset, preset_config
+from hrl_teach.experiments.presets import apply_switches, check_preset, check_switches, preset_config
 from hrl_teach.experiments.result import Reproduction
 from hrl_teach.figures import save_figure
 from hrl_teach.paths import results_root
@@ -43,6 +43,7 @@ from hrl_teach.verdict import Verdict
 
 __all__ = [
     "Condition",
+    "ExperimentJob",
     "Reproduction",
     "Scale",
     "default_results_dir",
@@ -50,6 +51,7 @@ __all__ = [
     "results_root",
     "run_conditions",
     "run_experiment",
+    "run_experiments",
 ]
 
 
@@ -73,6 +75,12 @@ class Scale:
     agent of every condition by :meth:`configure` (:mod:`hrl_teach.experiments.presets`)."""
     step_length: float | None = None
     """Metres of one robot move for every agent; None: the preset's (default 0.5, ``fairis`` 0.42)."""
+    switches: tuple[tuple[str, Any], ...] = ()
+    """Config fields set on every agent after the preset, as ``(target.field, value)`` pairs: target ``oc``
+    (Option-Critic), ``ppo`` or ``*`` (both), e.g. ``("ppo.reward", "fairis_ppo")`` (:func:`~hrl_teach.experiments.
+    presets.apply_switches`). An ablation's row (:mod:`hrl_teach.experiments.ablations`)."""
+    variant: str | None = None
+    """The name of :attr:`switches` in :attr:`tag` (required when there are switches)."""
 
     def __post_init__(self) -> None:
         seeds = tuple(self.seeds)
@@ -88,6 +96,12 @@ class Scale:
         if self.step_length is not None:
             RobotGeometry(step_length=self.step_length)  # a bad length is a one-line UserError
             object.__setattr__(self, "step_length", float(self.step_length))
+        object.__setattr__(self, "switches", check_switches(self.switches))
+        if self.switches and not self.variant:
+            raise UserError("a scale with switches needs a variant name (it names the results folder)")
+        bad_name = not isinstance(self.variant, str) or not self.variant.strip() or "/" in self.variant
+        if self.variant is not None and bad_name:
+            raise UserError(f"variant must be a short name without '/', got {self.variant!r}")
         object.__setattr__(self, "seeds", seeds)
         object.__setattr__(self, "mazes", tuple(self.mazes))
         object.__setattr__(self, "xis", tuple(float(x) for x in self.xis))
@@ -103,6 +117,8 @@ class Scale:
             parts.append(self.preset)
         if self.step_length is not None:
             parts.append(f"step{self.step_length:g}")
+        if self.variant:
+            parts.append(self.variant)
         return "-".join(parts)
 
     def configure(self, conditions: Sequence[Condition]) -> list[Condition]:
@@ -111,7 +127,10 @@ class Scale:
             replace(
                 c,
                 configs=tuple(
-                    preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.step_cap)
+                    apply_switches(
+                        preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.step_cap),
+                        self.switches,
+                    )
                     for cfg in c.configs
                 ),
             )
@@ -214,6 +233,11 @@ def run_conditions(
     from hrl_teach.experiments.engine import train_conditions
 
     trained = train_conditions(conditions, out_dir, progress=progress, checkpoint_every=checkpoint_every, engine=engine)
+    return _frames(conditions, trained)
+
+
+def _frames(conditions: Sequence[Condition], trained: Sequence[Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The conditions' trained results as one ``(agents, episodes)`` pair, each row labelled with its condition."""
     agents = [_labelled(run.agents, c) for c, run in zip(conditions, trained, strict=True)]
     episodes = [
         _labelled(_with_agent_settings(run.episodes, run.agents), c) for c, run in zip(conditions, trained, strict=True)
@@ -337,8 +361,59 @@ def run_experiment(
     write its tables and figure."""
     out_dir = Path(out_dir) if out_dir is not None else default_results_dir(name, scale)
     agents, episodes = run_conditions(scale.configure(conditions), out_dir, progress=progress)
+    return _reproduction(name, agents, episodes, claims, paper_table, figure, scale, out_dir)
+
+
+def _reproduction(
+    name: str,
+    agents: pd.DataFrame,
+    episodes: pd.DataFrame,
+    claims: Callable[[pd.DataFrame], pd.DataFrame],
+    paper_table: Callable[[pd.DataFrame], pd.DataFrame],
+    figure: Callable[[Reproduction], Figure],
+    scale: Scale,
+    out_dir: Path,
+) -> Reproduction:
     data = {"agents": agents, "episodes": episodes, "paper_table": paper_table(agents)}
     result = Reproduction(name, claims(agents), data, scale=scale, out_dir=out_dir)
     write_tables(result)
     result.path = save_figure(figure(result), out_dir, "summary.png")
     return result
+
+
+@dataclass(frozen=True)
+class ExperimentJob:
+    """One experiment (its module: ``NAME``, ``conditions``, ``claims``, ``paper_table``, ``figure``) at a scale."""
+
+    module: Any
+    scale: Scale
+    out_dir: Path | None = None
+    """None: :func:`default_results_dir` of the module's name and the scale."""
+
+    @property
+    def folder(self) -> Path:
+        return Path(self.out_dir) if self.out_dir is not None else default_results_dir(self.module.NAME, self.scale)
+
+
+def run_experiments(
+    jobs: Sequence[ExperimentJob], *, progress: bool = True, on_result: Callable[[Reproduction], None] | None = None
+) -> list[Reproduction]:
+    """Several experiments trained as one pool of tasks (every core busy to the end), then each one's tables.
+
+    The same results, byte for byte, as running them one by one (:func:`run_experiment`); a condition two
+    experiments share is trained once (:func:`~hrl_teach.experiments.engine.train_condition_sets`).
+    ``on_result`` is called with each experiment's :class:`Reproduction` as soon as its tables are written.
+    """
+    from hrl_teach.experiments.engine import train_condition_sets
+
+    sets = [(job.scale.configure(job.module.conditions(job.scale)), job.folder) for job in jobs]
+    trained = train_condition_sets(sets, progress=progress)
+    results = []
+    for job, (conditions, folder), runs in zip(jobs, sets, trained, strict=True):
+        agents, episodes = _frames(conditions, runs)
+        m = job.module
+        result = _reproduction(m.NAME, agents, episodes, m.claims, m.paper_table, m.figure, job.scale, folder)
+        if on_result is not None:
+            on_result(result)
+        results.append(result)
+    return results

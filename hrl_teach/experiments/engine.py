@@ -55,8 +55,10 @@ __all__ = [
     "current_engine",
     "default_workers",
     "is_batch_invariant",
+    "plan_folder_tasks",
     "plan_tasks",
     "run_task",
+    "train_condition_sets",
     "train_conditions",
     "using_engine",
 ]
@@ -64,6 +66,7 @@ __all__ = [
 ENGINES = ("local", "dask")
 PROGRESS_FILE = "progress.json"
 PLAN_FILE = "plan.json"
+SAME_AS_FILE = "same_as.json"
 #: One thread per worker: set before torch and numba start their pools.
 SINGLE_THREAD_ENV = {
     "OMP_NUM_THREADS": "1",
@@ -207,16 +210,19 @@ def _saved_plan(folder: Path, n_agents: int) -> list[tuple[int, int]] | None:
     return [(a, b) for a, b in chunks]
 
 
-def _chunk_counts(conditions: Sequence[Any], fixed: dict[str, int], workers: int) -> dict[str, int]:
-    """Chunks per condition: split the splittable one with the most agents per chunk until each worker has a task."""
-    counts = {c.name: fixed.get(c.name, 1) for c in conditions}
-    free = [c for c in conditions if c.name not in fixed and len(c.configs) > 1 and is_batch_invariant(c.configs)]
-    while sum(counts.values()) < workers:
-        candidates = [c for c in free if counts[c.name] < len(c.configs)]
+def _chunk_counts(conditions: Sequence[Any], fixed: dict[int, int], workers: int) -> list[int]:
+    """Chunks per condition (by position): split the splittable one with the most agents per chunk until each
+    worker has a task."""
+    counts = [fixed.get(i, 1) for i in range(len(conditions))]
+    free = [
+        i for i, c in enumerate(conditions) if i not in fixed and len(c.configs) > 1 and is_batch_invariant(c.configs)
+    ]
+    while sum(counts) < workers:
+        candidates = [i for i in free if counts[i] < len(conditions[i].configs)]
         if not candidates:
             break
-        widest = max(candidates, key=lambda c: len(c.configs) / counts[c.name])
-        counts[widest.name] += 1
+        widest = max(candidates, key=lambda i: len(conditions[i].configs) / counts[i])
+        counts[widest] += 1
     return counts
 
 
@@ -225,22 +231,28 @@ def plan_tasks(
 ) -> list[Task]:
     """The tasks of ``conditions`` under ``out_dir``: a condition already started keeps its split; a new one is
     split (if batch-invariant) so that ``workers`` processes all have work. A new split is written to plan.json."""
-    out_dir = Path(out_dir)
-    fixed: dict[str, int] = {}
-    saved: dict[str, list[tuple[int, int]]] = {}
-    for c in conditions:
-        folder = out_dir / c.name
+    return plan_folder_tasks([(c, Path(out_dir) / c.name) for c in conditions], workers, checkpoint_every)
+
+
+def plan_folder_tasks(
+    placed: Sequence[tuple[Any, Path]], workers: int = 1, checkpoint_every: int | None = None
+) -> list[Task]:
+    """:func:`plan_tasks` for conditions each with its own run folder (several experiments planned together)."""
+    conditions = [c for c, _ in placed]
+    folders = [Path(f) for _, f in placed]
+    fixed: dict[int, int] = {}
+    saved: dict[int, list[tuple[int, int]]] = {}
+    for i, (c, folder) in enumerate(zip(conditions, folders, strict=True)):
         if (folder / "job.json").exists():
-            fixed[c.name] = 1
+            fixed[i] = 1
         elif (plan := _saved_plan(folder, len(c.configs))) is not None:
-            saved[c.name] = plan
-            fixed[c.name] = len(plan)
+            saved[i] = plan
+            fixed[i] = len(plan)
     counts = _chunk_counts(conditions, fixed, workers)
     tasks = []
-    for c in conditions:
-        folder = out_dir / c.name
-        chunks = saved.get(c.name) or _chunks(len(c.configs), counts[c.name])
-        if c.name not in saved and len(chunks) > 1:
+    for i, (c, folder) in enumerate(zip(conditions, folders, strict=True)):
+        chunks = saved.get(i) or _chunks(len(c.configs), counts[i])
+        if i not in saved and len(chunks) > 1:
             store.check_writable(folder)
             text = json.dumps({"agents": len(c.configs), "chunks": [list(ch) for ch in chunks]})
             if not store.create_exclusive(folder / PLAN_FILE, text):  # another process planned it first
@@ -537,22 +549,58 @@ def train_conditions(
 ) -> list[ConditionResult]:
     """Train every condition into ``out_dir/<name>`` on ``engine`` (default :func:`current_engine`), resuming any
     that were interrupted; one result per condition, in order, the same whatever the engine and the split."""
-    names = [c.name for c in conditions]
-    if len(set(names)) != len(names):
-        raise UserError(f"condition names must differ, got {names}")
+    (results,) = train_condition_sets(
+        [(conditions, out_dir)], progress=progress, checkpoint_every=checkpoint_every, engine=engine, desc=desc
+    )
+    return results
+
+
+def _job_key(condition: Any) -> str:
+    """What a condition trains (its agents' kind and configs): two conditions with one key give the same bytes."""
+    from hrl_teach.experiments.runner import _job_description, _kind_of
+
+    return json.dumps(_job_description(_kind_of(condition.configs), condition.configs), sort_keys=True)
+
+
+def train_condition_sets(
+    sets: Sequence[tuple[Sequence[Any], str | Path]],
+    *,
+    progress: bool = True,
+    checkpoint_every: int | None = None,
+    engine: EngineSpec | None = None,
+    desc: str | None = None,
+) -> list[list[ConditionResult]]:
+    """Several experiments' conditions (``(conditions, out_dir)`` each) trained as one pool of tasks.
+
+    Every worker stays busy until the last task of the last experiment (one experiment after another
+    would leave cores idle at each one's tail). A condition whose agents are the same configs as an
+    earlier one's (experiment 1's Option-Critic on four rooms is experiment 2's ``learned`` and
+    experiment 3's ``model_set``) is trained once, in the first one's folder, and its results are
+    used for both: agents are deterministic, so training it again would give the same bytes. The
+    later folder gets ``same_as.json`` naming the folder that holds the run.
+    """
+    placed: list[tuple[Any, Path]] = []
+    for conditions, out_dir in sets:
+        names = [c.name for c in conditions]
+        if len(set(names)) != len(names):
+            raise UserError(f"condition names must differ, got {names}")
+        out_dir = store.check_writable(out_dir)
+        store.record_environment(out_dir)
+        placed.extend((c, out_dir / c.name) for c in conditions)
+    first_of: dict[str, int] = {}
+    source = [first_of.setdefault(_job_key(c), i) for i, (c, _) in enumerate(placed)]
+    unique = [i for i, s in enumerate(source) if s == i]
     engine = engine or current_engine()
-    out_dir = store.check_writable(out_dir)
-    store.record_environment(out_dir)
     executor: Any = _Dask(engine.address, engine.n_workers) if engine.kind == "dask" else None
     bar = None
     cancel = True
     try:
         slots = engine.n_workers if executor is None else executor.slots(engine.workers)
-        tasks = plan_tasks(conditions, out_dir, slots, checkpoint_every)
+        tasks = plan_folder_tasks([placed[i] for i in unique], slots, checkpoint_every)
         done = [i for i, t in enumerate(tasks) if _finished_before(t)]  # read back here: no worker needed
         order = sorted(set(range(len(tasks))) - set(done), key=lambda i: -(tasks[i].agent_steps or 0))  # longest 1st
         executor = executor or _local_executor(slots, len(order))
-        bar = _Progress(tasks, desc or out_dir.name, progress)
+        bar = _Progress(tasks, desc or ", ".join(Path(d).name for _, d in sets), progress)
         results = dict(zip(order, executor.run([tasks[i] for i in order]), strict=True)) if order else {}
         results.update({i: run_task(tasks[i]) for i in done})
         cancel = False
@@ -561,8 +609,20 @@ def train_conditions(
             executor.close(cancel=cancel)
         if bar is not None:
             bar.close()
-    merged = []
-    for c in conditions:
-        mine = [results[i] for i, t in enumerate(tasks) if t.condition == c.name]
-        merged.append(_merge_condition(mine, out_dir / c.name))
-    return merged
+    by_folder = {placed[i][1]: i for i in unique}  # a task's folder is its condition's, or a chunk inside it
+    owner = [by_folder.get(t.folder, by_folder.get(t.folder.parent)) for t in tasks]
+    merged: dict[int, ConditionResult] = {}
+    for i in unique:
+        mine = [results[k] for k in range(len(tasks)) if owner[k] == i]
+        merged[i] = _merge_condition(mine, placed[i][1])
+    for i, s in enumerate(source):
+        if s != i:
+            folder = placed[i][1]
+            folder.mkdir(parents=True, exist_ok=True)
+            text = json.dumps({"trained_in": os.path.relpath(placed[s][1], folder)}, indent=1)
+            store.atomic_write_text(folder / SAME_AS_FILE, text)
+    out, k = [], 0
+    for conditions, _ in sets:
+        out.append([merged[source[k + j]] for j in range(len(conditions))])
+        k += len(conditions)
+    return out

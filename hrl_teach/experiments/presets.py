@@ -24,7 +24,16 @@ from typing import Any
 
 from hrl_teach.errors import UserError
 
-__all__ = ["EXPERIMENT_PRESETS", "FAIRIS_PPO_CAP_FACTOR", "check_preset", "preset_config", "preset_switches"]
+__all__ = [
+    "EXPERIMENT_PRESETS",
+    "FAIRIS_PPO_CAP_FACTOR",
+    "SWITCH_TARGETS",
+    "apply_switches",
+    "check_preset",
+    "check_switches",
+    "preset_config",
+    "preset_switches",
+]
 
 EXPERIMENT_PRESETS = ("default", "fairis")
 """The presets an experiment takes (``Scale.preset``, ``hrl-teach experiment N --preset``)."""
@@ -83,3 +92,50 @@ def preset_config(config: Any, preset: str = "default", *, step_length: float | 
     if step_length is not None:
         config = replace(config, step_length=step_length)
     return config
+
+
+SWITCH_TARGETS = {"oc": ("option_critic",), "ppo": ("ppo",), "*": ("option_critic", "ppo")}
+"""Which agents a switch ``target.field`` sets: ``oc`` Option-Critic, ``ppo`` PPO, ``*`` both."""
+
+
+def _config_type(kind: str) -> type:
+    from hrl_teach.deep.oc_config import OptionCriticConfig
+    from hrl_teach.deep.ppo import PPOConfig
+
+    return OptionCriticConfig if kind == "option_critic" else PPOConfig
+
+
+def check_switches(switches: Any) -> tuple[tuple[str, Any], ...]:
+    """``switches`` as a tuple of ``(target.field, value)`` pairs, each naming a field of its target's config.
+
+    A dict is accepted too. An unknown target or field is a one-line :class:`~hrl_teach.errors.UserError`
+    (values are checked by the configs themselves when applied).
+    """
+    pairs = tuple(switches.items()) if isinstance(switches, dict) else tuple(switches)
+    out = []
+    for pair in pairs:
+        if not (isinstance(pair, (tuple, list)) and len(pair) == 2 and isinstance(pair[0], str)):
+            raise UserError(f"a switch is a ('target.field', value) pair, got {pair!r}")
+        name, value = pair
+        target, _, field_name = name.partition(".")
+        if target not in SWITCH_TARGETS or not field_name:
+            raise UserError(f"switch {name!r}: write it as oc.<field>, ppo.<field> or *.<field>")
+        for kind in SWITCH_TARGETS[target]:
+            known = {f.name for f in fields(_config_type(kind))}
+            if field_name not in known:
+                raise UserError(f"switch {name!r}: {_config_type(kind).__name__} has no field {field_name!r}")
+        out.append((name, tuple(value) if isinstance(value, list) else value))
+    return tuple(out)
+
+
+def apply_switches(config: Any, switches: Any) -> Any:
+    """``config`` with every switch whose target is its kind set (:func:`check_switches`; later ones win)."""
+    from hrl_teach.deep.oc_config import OptionCriticConfig
+
+    kind = "option_critic" if isinstance(config, OptionCriticConfig) else "ppo"
+    changes = {}
+    for name, value in check_switches(switches):
+        target, _, field_name = name.partition(".")
+        if kind in SWITCH_TARGETS[target]:
+            changes[field_name] = value
+    return replace(config, **changes) if changes else config

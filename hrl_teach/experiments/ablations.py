@@ -1,0 +1,323 @@
+"""Ablations: which of the authors' differences moves a claim where we disagree with the paper.
+
+docs/paper_setup.md §10 lists what the authors' code did differently from the paper's text. Each
+difference is a field of an agent's config, and :data:`GROUPS` gathers them into named
+**switch groups** (the robot's step, Option-Critic's counting, PPO's environment, ...), whose
+values are those of the ``fairis`` preset (:func:`~hrl_teach.experiments.presets.preset_switches`):
+together the groups are exactly that preset. An :class:`Ablation` answers one disagreement: it
+runs one experiment (restricted to the mazes or ξ the disagreement concerns) once per **row**:
+
+* ``default``: today's settings (the paper's text);
+* one row per relevant group, that group alone;
+* ``fairis``: all of them (the authors' setup), and, where the authors' PPO update (about 37×
+  our arithmetic per step) does not fit the machine, ``fairis-but-ppo_update`` beside it;
+
+and tabulates, per row, each claim's numbers, p-value and verdict. All rows train as one pool of
+tasks (:func:`~hrl_teach.experiments.base.run_experiments`); conditions that are the same in two
+rows (Option-Critic under a PPO-only switch) are trained once. ``hrl-teach ablation NAME``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from hrl_teach.errors import UserError
+from hrl_teach.experiments.base import ExperimentJob, Scale, run_experiments
+from hrl_teach.experiments.presets import FAIRIS_PPO_CAP_FACTOR, preset_switches
+from hrl_teach.paths import results_root
+
+__all__ = [
+    "ABLATIONS",
+    "GROUPS",
+    "GROUP_WORDS",
+    "Ablation",
+    "AblationResult",
+    "ablation_rows",
+    "get_ablation",
+    "row_words",
+    "run_ablation",
+]
+
+#: Switch group → (target, the ``fairis`` fields it sets). Target ``oc``, ``ppo`` or ``*`` (both agents).
+GROUPS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "step_length": ("*", ("step_length",)),
+    "oc_counting": ("oc", ("stop_counting", "path_counting")),
+    "oc_option_length": ("oc", ("option_length_measure",)),
+    "oc_rewards": ("oc", ("reward", "max_episode_steps")),
+    "oc_handset_cap": ("oc", ("handset_step_cap",)),
+    "oc_handset_choice": ("oc", ("handset_option_choice",)),
+    "oc_one_room_decay": ("oc", ("one_room_epsilon_decay",)),
+    "ppo_env": ("ppo", ("reward", "max_episode_steps")),
+    "ppo_epsilon": (
+        "ppo",
+        ("epsilon_thresholds", "epsilon_window", "epsilon_statistic", "epsilon_min_episodes", "epsilon_restart"),
+    ),
+    "ppo_update": (
+        "ppo",
+        (
+            "n_steps",
+            "memory",
+            "gae",
+            "normalize_advantage",
+            "max_grad_norm",
+            "init",
+            "adam_eps",
+            "random_action_logp",
+        ),
+    ),
+    "ppo_cap": ("ppo", ()),  # the step cap: FAIRIS_PPO_CAP_FACTOR × the scale's
+}
+"""What each group means, in words, is :data:`GROUP_WORDS`."""
+
+GROUP_WORDS: dict[str, str] = {
+    "step_length": "robot step 0.42 m (Webots drove 0.40–0.45 m; ours 0.5)",
+    "oc_counting": "OC stopping rule and path counted in points (steps + 1)",
+    "oc_option_length": "option length as logged (a leading 0 in each episode's list)",
+    "oc_rewards": "OC rewards of the code (no goal reward, timeout terminal, 1,001-step horizon)",
+    "oc_handset_cap": "hand-set runs stopped at 350,000 steps",
+    "oc_handset_choice": "hand-set options chosen ε-greedily (not by room)",
+    "oc_one_room_decay": "OC ε decay 100,000 on the one-room mazes",
+    "ppo_env": "PPO's own environment (−1 / −2 / +100, 2,500-step horizon, timeout as done)",
+    "ppo_epsilon": "PPO's ε rule of the code (thresholds 1,500 / 750 / 150 on the longest of the last episodes)",
+    "ppo_update": "PPO's update of the code (every 5 steps on 20-step windows, leaky GAE, no normalisation or "
+    "clipping, torch init, Adam ε 1e-8, log(1/8) for random actions)",
+    "ppo_cap": f"PPO's cap {FAIRIS_PPO_CAP_FACTOR}× Option-Critic's (1,000,000 at the paper's scale)",
+}
+
+EXPENSIVE = ("ppo_update",)
+"""Groups whose cost per step is far above the defaults' (``ppo_update``: about 37× the matrix arithmetic)."""
+
+
+def group_switches(group: str, scale: Scale) -> tuple[tuple[str, Any], ...]:
+    """The ``(target.field, value)`` switches of ``group`` at ``scale`` (values: the ``fairis`` preset's)."""
+    if group not in GROUPS:
+        raise UserError(f"unknown switch group {group!r}; choose from {', '.join(GROUPS)}")
+    target, names = GROUPS[group]
+    if group == "ppo_cap":
+        return (("ppo.step_cap", FAIRIS_PPO_CAP_FACTOR * scale.step_cap),)
+    kinds = {"oc": ("option_critic",), "ppo": ("ppo",), "*": ("option_critic", "ppo")}[target]
+    values = {}
+    for kind in kinds:
+        fairis = preset_switches(kind)
+        for name in names:
+            values[name] = fairis[name]
+    return tuple((f"{target}.{name}", value) for name, value in values.items())
+
+
+@dataclass(frozen=True)
+class Ablation:
+    """One disagreement with the paper, and the switch groups that might explain it."""
+
+    name: str
+    experiment: int
+    question: str
+    """The disagreement, in words."""
+    groups: tuple[str, ...]
+    """The relevant switch groups, each run alone."""
+    claims: tuple[str, ...] = ()
+    """Substrings of the claims shown (empty: all of the experiment's)."""
+    mazes: tuple[str, ...] | None = None
+    """Experiment 1's mazes for this ablation (None: the scale's)."""
+    xis: tuple[float, ...] | None = None
+    """Experiment 4's ξ values for this ablation (None: the scale's)."""
+    extra_runs: int | None = None
+    """Also a ``default-<n>runs`` row with seeds 0 … n − 1 (experiment 2: the paper's 20)."""
+
+    def scale(self, base: Scale) -> Scale:
+        """``base`` restricted to this ablation's mazes / ξ, without PPO's extra model sizes."""
+        changes: dict[str, Any] = {"model_sizes": False}
+        if self.mazes is not None:
+            changes["mazes"] = self.mazes
+        if self.xis is not None:
+            changes["xis"] = self.xis
+        return replace(base, **changes)
+
+
+ABLATIONS: dict[str, Ablation] = {
+    a.name: a
+    for a in (
+        Ablation(
+            "exp1-four-rooms",
+            1,
+            "on four rooms our PPO converges sooner than our Option-Critic (the paper: much later), and PPO's "
+            "path is longer than OC's (the paper: a little shorter)",
+            ("step_length", "oc_counting", "ppo_env", "ppo_epsilon", "ppo_cap", "ppo_update"),
+            claims=("four_rooms",),
+            mazes=("four_rooms",),
+        ),
+        Ablation(
+            "exp1-one-room-paths",
+            1,
+            "on the one-room mazes PPO's shortest path is longer than Option-Critic's (the paper: a little shorter)",
+            ("step_length", "oc_counting", "oc_rewards", "oc_one_room_decay", "ppo_env", "ppo_epsilon", "ppo_update"),
+            mazes=("one_room_small_obstacles", "one_room_large_obstacle"),
+        ),
+        Ablation(
+            "exp2",
+            2,
+            "learned terminations converge sooner than critic-created sub-goals in both, significantly only in "
+            "the paper",
+            ("step_length", "oc_counting", "oc_rewards"),
+            extra_runs=20,
+        ),
+        Ablation(
+            "exp3",
+            3,
+            "hand-set sub-goals never converge for us; model-set paths are shorter, significantly only in the paper",
+            ("step_length", "oc_counting", "oc_rewards", "oc_handset_cap", "oc_handset_choice"),
+        ),
+        Ablation(
+            "exp4-option-length",
+            4,
+            "option lengths follow the paper's curve over ξ in shape, not size (ξ = 0.01: ours 1.2, the paper 5.0)",
+            ("step_length", "oc_option_length", "oc_counting", "oc_rewards"),
+            xis=(0.0, 0.01, 0.05, 0.1),
+        ),
+    )
+}
+
+
+def get_ablation(name: str) -> Ablation:
+    """The ablation called ``name`` (one-line error listing them otherwise)."""
+    if name not in ABLATIONS:
+        raise UserError(f"unknown ablation {name!r}; choose one of {', '.join(ABLATIONS)}")
+    return ABLATIONS[name]
+
+
+def _uses_ppo(ablation: Ablation) -> bool:
+    return ablation.experiment == 1
+
+
+def ablation_rows(ablation: Ablation, base: Scale) -> dict[str, Scale]:
+    """Row name → the scale it runs at: ``default``, each group alone, ``fairis`` (and the cheap fairis)."""
+    scale = ablation.scale(base)
+    rows = {"default": scale}
+    if ablation.extra_runs:
+        rows[f"default-{ablation.extra_runs}runs"] = scale.with_runs(ablation.extra_runs)
+    for group in ablation.groups:
+        rows[group] = replace(scale, switches=group_switches(group, scale), variant=group)
+    rows["fairis"] = replace(scale, preset="fairis")
+    cheap = [g for g in GROUPS if g not in EXPENSIVE]
+    if _uses_ppo(ablation) and any(g in ablation.groups for g in EXPENSIVE):
+        switches = tuple(s for g in cheap for s in group_switches(g, scale))
+        rows["fairis-but-ppo_update"] = replace(scale, switches=switches, variant="fairis-but-ppo_update")
+    return rows
+
+
+@dataclass
+class AblationResult:
+    """An ablation's table (one row per ablation row and claim) and where it was written."""
+
+    ablation: Ablation
+    table: pd.DataFrame
+    out_dir: Path
+
+    def markdown(self) -> str:
+        """The table as Markdown: a line per row, a column per claim (ours, p, verdict)."""
+        return ablation_markdown(self.table)
+
+
+def _select_claims(claims: pd.DataFrame, wanted: Sequence[str]) -> pd.DataFrame:
+    if not wanted:
+        return claims
+    keep = claims["claim"].map(lambda text: any(w in text for w in wanted))
+    return claims[keep]
+
+
+def run_ablation(
+    name: str,
+    base: Scale | None = None,
+    out_dir: str | Path | None = None,
+    *,
+    rows: Sequence[str] | None = None,
+    progress: bool = True,
+) -> AblationResult:
+    """Train the ablation's rows (all, or ``rows``) into ``out_dir/<row>/`` (resuming), and tabulate them.
+
+    ``base`` defaults to :meth:`Scale.paper`; the folder to ``results/ablations/<name>-<base tag>/``.
+    Writes ``ablation.csv`` (one line per row and claim) and ``ablation.md``.
+    """
+    from hrl_teach.experiments.paper import get_experiment
+
+    ablation = get_ablation(name)
+    base = base or Scale.paper()
+    out = Path(out_dir) if out_dir is not None else results_root() / "ablations" / f"{name}-{base.tag}"
+    all_rows = ablation_rows(ablation, base)
+    chosen = list(all_rows) if rows is None else list(rows)
+    unknown = [r for r in chosen if r not in all_rows]
+    if unknown:
+        raise UserError(f"ablation {name} has no row {unknown[0]!r}; its rows are {', '.join(all_rows)}")
+    module = get_experiment(ablation.experiment)
+    jobs = [ExperimentJob(module, all_rows[r], out / r) for r in chosen]
+    results = run_experiments(jobs, progress=progress)
+    lines = []
+    for row, job, result in zip(chosen, jobs, results, strict=True):
+        for claim in _select_claims(result.claims, ablation.claims).itertuples(index=False):
+            lines.append(
+                {
+                    "row": row,
+                    "switches": row_words(row),
+                    "claim": claim.claim,
+                    "metric": claim.metric,
+                    "paper": claim.paper,
+                    "ours": claim.ours,
+                    "p_value": claim.p_value,
+                    "paper_p": claim.paper_p,
+                    "verdict": claim.verdict.symbol,
+                    "reason": claim.reason,
+                    "seeds": len(job.scale.seeds),
+                    "step_cap": job.scale.step_cap,
+                }
+            )
+    table = pd.DataFrame(lines)
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "ablation.csv", index=False)
+    (out / "ablation.md").write_text(ablation_markdown(table), encoding="utf-8")
+    (out / "ablation.json").write_text(
+        json.dumps({"ablation": ablation.name, "question": ablation.question, "rows": chosen}, indent=1),
+        encoding="utf-8",
+    )
+    return AblationResult(ablation, table, out)
+
+
+def row_words(row: str) -> str:
+    """What an ablation row switches, in words."""
+    if row in GROUP_WORDS:
+        return GROUP_WORDS[row]
+    if row == "default":
+        return "today's defaults (the paper's text)"
+    if row == "fairis":
+        return "all of them: the authors' code (preset fairis)"
+    if row == "fairis-but-ppo_update":
+        return "all but PPO's update of the code"
+    if row.startswith("default-") and row.endswith("runs"):
+        return f"today's defaults, {row[len('default-') : -len('runs')]} runs per variant (the paper's count)"
+    return row
+
+
+def _p(value: Any) -> str:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        return "—"
+    return "—" if value != value else f"{value:.2g}"
+
+
+def ablation_markdown(table: pd.DataFrame) -> str:
+    """One Markdown table per claim: row, what it switches, ours (paper), p (paper), verdict."""
+    parts = []
+    for claim, lines in table.groupby("claim", sort=False):
+        first = lines.iloc[0]
+        parts.append(f"**{claim}** ({first['metric']}; the paper {first['paper'] or '—'}, p {_p(first['paper_p'])})\n")
+        parts.append("| row | switched | ours | p | verdict |")
+        parts.append("|---|---|---|---:|:---:|")
+        for line in lines.itertuples(index=False):
+            parts.append(f"| {line.row} | {line.switches} | {line.ours} | {_p(line.p_value)} | {line.verdict} |")
+        parts.append("")
+    return "\n".join(parts)
