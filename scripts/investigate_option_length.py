@@ -12,6 +12,7 @@ same way, so that each hypothesis is one command and one CSV::
     python scripts/investigate_option_length.py place_cells        # wider place cells (β's inputs)
     python scripts/investigate_option_length.py fairis             # the authors' rewards and counting
     ... --seeds 0 1 2 --cap 150000
+    python scripts/investigate_option_length.py scale epsilon      # both in one lockstep batch
 
 The hypotheses, and what each run measures (docs/option_length_gap.md has the results):
 
@@ -57,7 +58,9 @@ import pandas as pd
 import torch
 
 from hrl_teach.deep import OptionCriticTrainer, preset
+from hrl_teach.deep.oc_config import check_batch
 from hrl_teach.deep.rollout import rollout
+from hrl_teach.errors import UserError
 from hrl_teach.metrics import option_durations
 
 OUT_DIR = Path("results/option_length_gap")
@@ -218,8 +221,8 @@ def batches(hypothesis: str, seeds: list[int], cap: int) -> list[tuple[list, lis
         factors = [0.25] * len(seeds) + [1.0] * len(seeds)
         return [(configs, factors, ["rewards ÷ 4, ξ=0.01"] * len(seeds) + ["ξ=0.04"] * len(seeds))]
     if hypothesis == "epsilon":
-        configs = [replace(c, epsilon_decay=10_000.0) for c in at[0.01] + at[0.0]]
-        return [(configs, None, [f"ε decay 10k, ξ={c.xi:g}" for c in configs])]
+        configs = [replace(c, epsilon_decay=10_000.0) for c in at[0.01]]
+        return [(configs, None, ["ε decay 10k, ξ=0.01"] * len(seeds))]
     if hypothesis == "step_length":
         configs = [replace(c, step_length=0.42) for c in at[0.01]]
         return [(configs, None, ["0.42 m steps, ξ=0.01"] * len(seeds))]
@@ -235,11 +238,35 @@ def batches(hypothesis: str, seeds: list[int], cap: int) -> list[tuple[list, lis
 HYPOTHESES = ("averaging", "scale", "epsilon", "step_length", "place_cells", "fairis")
 
 
-def run(hypothesis: str, seeds: list[int], cap: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+def merged_batches(hypotheses: list[str], seeds: list[int], cap: int) -> list[tuple[list, list, list, list]]:
+    """The batches of several hypotheses, merged where their agents may share one lockstep batch.
+
+    Agents that differ only in per-agent fields (ξ, ε, seed, ...; ``PER_AGENT_FIELDS``) train together,
+    which costs much less than separate runs; each agent's numbers do not depend on its batch.
+    """
+    merged: list[tuple[list, list, list, list]] = []  # configs, reward factors, labels, hypothesis names
+    for hypothesis in hypotheses:
+        for configs, factors, labels in batches(hypothesis, seeds, cap):
+            factors = factors or [1.0] * len(configs)
+            for group in merged:
+                try:
+                    check_batch(group[0] + configs)
+                except UserError:
+                    continue
+                for part, new in zip(group, (configs, factors, labels, [hypothesis] * len(configs)), strict=True):
+                    part.extend(new)
+                break
+            else:
+                merged.append((list(configs), list(factors), list(labels), [hypothesis] * len(configs)))
+    return merged
+
+
+def run(hypotheses: list[str], seeds: list[int], cap: int) -> tuple[pd.DataFrame, pd.DataFrame]:
     rows, diag_rows = [], []
-    for configs, factors, labels in batches(hypothesis, seeds, cap):
+    for configs, factors, labels, names in merged_batches(hypotheses, seeds, cap):
+        print(f"one batch of {len(configs)} agents: {sorted(set(labels))}")
         t0 = time.perf_counter()
-        trainer = RecordingTrainer(configs, reward_scale=factors)
+        trainer = RecordingTrainer(configs, reward_scale=None if set(factors) == {1.0} else factors)
         while not trainer.finished:
             trainer.advance(10_000)
             print(
@@ -255,7 +282,7 @@ def run(hypothesis: str, seeds: list[int], cap: int) -> tuple[pd.DataFrame, pd.D
             final_len, final_path = final_policy_length(trainer, k)
             d = trainer.diag[:, k]
             row = {
-                "hypothesis": hypothesis,
+                "hypothesis": names[k],
                 "condition": labels[k],
                 "seed": cfg.seed,
                 "xi": cfg.xi,
@@ -278,6 +305,7 @@ def run(hypothesis: str, seeds: list[int], cap: int) -> tuple[pd.DataFrame, pd.D
             for b in np.flatnonzero(d[0]):
                 diag_rows.append(
                     {
+                        "hypothesis": names[k],
                         "condition": labels[k],
                         "seed": cfg.seed,
                         "xi": cfg.xi,
@@ -308,25 +336,26 @@ SHOWN = [
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("hypothesis", choices=HYPOTHESES)
+    parser.add_argument("hypothesis", choices=HYPOTHESES, nargs="+", help="one or more; compatible ones share a batch")
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--cap", type=int, default=150_000, help="step cap per agent (default 150,000)")
     parser.add_argument("--out", type=Path, default=OUT_DIR)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    print(f"{args.hypothesis}: four rooms, seeds {args.seeds}, cap {args.cap:,}")
+    name = "+".join(args.hypothesis)
+    print(f"{name}: four rooms, seeds {args.seeds}, cap {args.cap:,}")
     agents, diag = run(args.hypothesis, args.seeds, args.cap)
     args.out.mkdir(parents=True, exist_ok=True)
-    agents.to_csv(args.out / f"{args.hypothesis}.csv", index=False)
-    diag.to_csv(args.out / f"{args.hypothesis}_advantage.csv", index=False)
+    agents.to_csv(args.out / f"{name}.csv", index=False)
+    diag.to_csv(args.out / f"{name}_advantage.csv", index=False)
     with pd.option_context("display.width", 250, "display.max_columns", 50, "display.precision", 3):
         print(agents[SHOWN].to_string(index=False))
-        if args.hypothesis == "averaging":
-            print("\ncandidate reductions (mean of the seeds) beside the paper's table:")
-            table = agents.drop(columns=["seed", "converged", "wall_seconds"]).groupby("xi").mean(numeric_only=True)
-            table["paper"] = [PAPER_OPTION_LENGTH.get(xi, np.nan) for xi in table.index]
-            print(table.T.to_string())
-    print(f"\nwrote {args.out / (args.hypothesis + '.csv')}")
+        print("\nevery measure, mean of the seeds (the paper's option length in the last row, where it has one):")
+        table = agents.drop(columns=["hypothesis", "seed", "converged", "wall_seconds"])
+        table = table.groupby("condition", sort=False).mean(numeric_only=True)
+        table["paper"] = [PAPER_OPTION_LENGTH.get(xi, np.nan) for xi in table["xi"]]
+        print(table.T.to_string())
+    print(f"\nwrote {args.out / (name + '.csv')}")
     return 0
 
 
