@@ -1,0 +1,146 @@
+"""Ablations: switch groups that are exactly the authors' preset, rows that switch one group each, several
+experiments trained as one pool (a shared condition once), and the one-screen summary."""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import fields, replace
+
+import pandas as pd
+import pytest
+
+from hrl_teach.cli import _print_summary, main
+from hrl_teach.deep import PPOConfig, preset
+from hrl_teach.errors import UserError
+from hrl_teach.experiments import engine
+from hrl_teach.experiments.ablations import ABLATIONS, EXPENSIVE, GROUPS, ablation_rows, group_switches
+from hrl_teach.experiments.base import Condition, Scale
+from hrl_teach.experiments.exp1_ppo_vs_oc import conditions as exp1_conditions
+from hrl_teach.experiments.presets import FAIRIS_PPO_CAP_FACTOR, apply_switches, preset_config, preset_switches
+from hrl_teach.experiments.result import Reproduction
+from hrl_teach.verdict import Verdict
+
+SCALE = Scale(seeds=(0, 1), step_cap=1000, mazes=("four_rooms",), model_sizes=False, name="t")
+
+
+def _fields_of(kind: str) -> set[str]:
+    target = {"option_critic": ("oc", "*"), "ppo": ("ppo", "*")}[kind]
+    return {name for t, names in GROUPS.values() if t in target for name in names}
+
+
+@pytest.mark.parametrize("kind", ["option_critic", "ppo"])
+def test_the_switch_groups_are_exactly_the_fairis_preset_each_field_once(kind):
+    covered = [
+        name
+        for t, names in GROUPS.values()
+        if t in {"option_critic": ("oc", "*"), "ppo": ("ppo", "*")}[kind]
+        for name in names
+    ]
+    assert len(covered) == len(set(covered))  # no field in two groups
+    assert set(covered) == set(preset_switches(kind))
+
+
+def test_every_group_switched_on_is_the_fairis_preset_for_both_agents():
+    every = tuple(s for g in GROUPS for s in group_switches(g, SCALE))
+    for config in (c.configs[0] for c in exp1_conditions(SCALE)):
+        fairis = preset_config(config, "fairis", step_cap=SCALE.step_cap)
+        assert apply_switches(config, every) == fairis
+    assert ("ppo.step_cap", FAIRIS_PPO_CAP_FACTOR * 1000) in group_switches("ppo_cap", SCALE)
+
+
+def test_a_switch_sets_only_its_target_and_bad_ones_are_one_line_errors():
+    oc, ppo = preset("paper", maze="four_rooms"), PPOConfig(maze="four_rooms")
+    both = (("*.step_length", 0.42), ("ppo.reward", "fairis_ppo"), ("oc.path_counting", "points"))
+    assert apply_switches(oc, both) == replace(oc, step_length=0.42, path_counting="points")
+    assert apply_switches(ppo, both) == replace(ppo, step_length=0.42, reward="fairis_ppo")
+    assert apply_switches(oc, (("ppo.n_steps", 5),)) is oc  # not its target: untouched
+    for bad, words in (
+        ((("oc.no_such_field", 1),), "has no field 'no_such_field'"),
+        ((("gpu.step_length", 1),), "oc.<field>, ppo.<field> or *.<field>"),
+        (("step_length",), "('target.field', value) pair"),
+        ((("*.path_counting", "points"),), "PPOConfig has no field 'path_counting'"),
+    ):
+        with pytest.raises(UserError, match=re.escape(words)):
+            apply_switches(oc, bad)
+    with pytest.raises(UserError, match="step_length"):
+        apply_switches(oc, (("oc.step_length", -1.0),))  # the config checks the value
+    with pytest.raises(UserError, match="needs a variant name"):
+        Scale(switches=(("*.step_length", 0.42),))
+    assert Scale(switches=(("*.step_length", 0.42),), variant="robot").tag == "paper-robot"
+
+
+def test_each_row_switches_one_group_and_fairis_rows_switch_all():
+    ablation = ABLATIONS["exp1-four-rooms"]
+    rows = ablation_rows(ablation, SCALE)
+    assert list(rows)[:2] == ["default", "step_length"] and list(rows)[-2:] == ["fairis", "fairis-but-ppo_update"]
+    assert set(ablation.groups) <= set(rows)
+    for group in ablation.groups:
+        assert rows[group].switches == group_switches(group, SCALE) and rows[group].preset == "default"
+        assert rows[group].mazes == ("four_rooms",) and not rows[group].model_sizes
+    assert rows["fairis"].preset == "fairis" and not rows["fairis"].switches
+    oc, ppo = (c.configs[0] for c in rows["default"].configure(exp1_conditions(rows["default"])))
+    cheap_oc, cheap_ppo = (c.configs[0] for c in rows["fairis-but-ppo_update"].configure(exp1_conditions(SCALE)))
+    assert cheap_oc == preset_config(oc, "fairis", step_cap=1000)  # every Option-Critic switch
+    expensive = {name for g in EXPENSIVE for name in GROUPS[g][1]}
+    full = preset_config(ppo, "fairis", step_cap=1000)
+    for f in fields(PPOConfig):
+        want = getattr(ppo if f.name in expensive else full, f.name)
+        assert getattr(cheap_ppo, f.name) == want, f.name
+    assert "default-20runs" in ablation_rows(ABLATIONS["exp2"], SCALE)
+    assert len(ablation_rows(ABLATIONS["exp2"], SCALE)["default-20runs"].seeds) == 20
+
+
+def _tiny(name: str, seeds=(0, 1)) -> Condition:
+    configs = [
+        preset("paper", maze="one_room_small_obstacles", seed=s, step_cap=300, max_episode_steps=60) for s in seeds
+    ]
+    return Condition(name, configs, {"algorithm": "OC"})
+
+
+def test_experiments_trained_together_train_a_shared_condition_once_with_the_same_bytes(tmp_path):
+    spec = engine.EngineSpec(workers=1)
+    a, b = [_tiny("oc"), _tiny("other", seeds=(2,))], [_tiny("same")]
+    (first, other), (shared,) = engine.train_condition_sets(
+        [(a, tmp_path / "a"), (b, tmp_path / "b")], progress=False, engine=spec
+    )
+    assert json.loads((tmp_path / "b" / "same" / "same_as.json").read_text()) == {"trained_in": "../../a/oc"}
+    assert not (tmp_path / "b" / "same" / "job.json").exists()  # not trained a second time
+    alone = engine.train_conditions([_tiny("same")], tmp_path / "alone", progress=False, engine=spec)[0]
+    pd.testing.assert_frame_equal(shared.agents, alone.agents)
+    pd.testing.assert_frame_equal(shared.episodes, alone.episodes)
+    pd.testing.assert_frame_equal(first.agents, alone.agents)
+    assert len(other.agents) == 1 and other.agents["seed"].tolist() == [2]
+    with pytest.raises(UserError, match="condition names must differ"):
+        engine.train_condition_sets([([_tiny("x"), _tiny("x")], tmp_path / "c")], progress=False, engine=spec)
+
+
+def _reproduction(claims: list[tuple[str, Verdict]]) -> Reproduction:
+    rows = [{"claim": c, "verdict": v, "reason": v.label, "paper": "1 / 2", "ours": "3 / 4"} for c, v in claims]
+    return Reproduction("x", pd.DataFrame(rows), {})
+
+
+def test_the_summary_lists_every_claim_and_counts_the_conclusive_ones(capsys):
+    _print_summary(
+        [
+            (1, _reproduction([("a claim", Verdict.AGREES), ("b claim " + "long " * 20, Verdict.INCONCLUSIVE)])),
+            (4, _reproduction([("c claim", Verdict.UNDERPOWERED), ("d claim", Verdict.DIFFERS)])),
+        ]
+    )
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == "  4 claims: 1 ✓, 1 ?, 1 !, 1 ✗; 2 of 4 conclusive (neither ? nor !)"
+    body = lines[3:-1]  # a blank line, the legend and the column heads first, the count last
+    assert [line[-1] for line in body] == ["✓", "?", "!", "✗"]
+    assert all(len(line) <= 120 for line in lines) and "…" in body[1]
+
+
+def test_cli_ablation_lists_rows_and_refuses_unknown_ones(capsys):
+    assert main(["ablation", "list"]) == 0
+    assert "exp4-option-length" in capsys.readouterr().out
+    assert main(["ablation", "exp3", "--dry-run", "--rows", "default", "oc_handset_cap"]) == 0
+    out = capsys.readouterr().out
+    assert "[run] oc_handset_cap" in out and "[skip] step_length" in out and "350,000" in out
+    assert main(["ablation", "exp3", "--rows", "nope", "--seeds", "0", "--step-cap", "100", "--quiet"]) == 2
+    assert "has no row 'nope'" in capsys.readouterr().err
+    assert main(["ablation", "exp9"]) == 2
+    assert "unknown ablation 'exp9'" in capsys.readouterr().err
