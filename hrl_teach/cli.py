@@ -593,12 +593,21 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _cmd_ablation(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     import matplotlib
     import pandas as pd
 
     matplotlib.use("Agg")
 
-    from hrl_teach.experiments.ablations import ABLATIONS, ablation_rows, get_ablation, row_words, run_ablation
+    from hrl_teach.experiments.ablations import (
+        ABLATIONS,
+        ablation_folder,
+        ablation_rows,
+        get_ablation,
+        row_words,
+        run_ablation,
+    )
     from hrl_teach.experiments.engine import EngineSpec, using_engine
 
     if args.name == "list":
@@ -608,6 +617,12 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
         return 0
     try:
         ablation = get_ablation(args.name)
+        if args.mazes:
+            if ablation.experiment != 1:
+                raise ValueError(
+                    f"--mazes is for experiment 1's ablations; {ablation.name} runs experiment {ablation.experiment}"
+                )
+            ablation = replace(ablation, mazes=tuple(args.mazes))
         scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)
         rows = ablation_rows(ablation, scale)
@@ -623,14 +638,12 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    out = None
-    if args.out:
-        out = Path(args.out) / "ablations" / f"{ablation.name}-{scale.tag}"
+    out = ablation_folder(ablation, scale, args.out)
     print(f"Ablation {ablation.name} (experiment {ablation.experiment}): {ablation.question}")
     print(f"  rows: {', '.join(chosen)}; {len(scale.seeds)} seeds, cap {scale.step_cap:,} steps", flush=True)
     with pd.option_context("display.width", 160), using_engine(spec):
         try:
-            result = run_ablation(ablation.name, scale, out, rows=chosen, progress=not args.quiet)
+            result = run_ablation(ablation, scale, out, rows=chosen, progress=not args.quiet)
         except FileExistsError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
@@ -743,6 +756,7 @@ def build_parser() -> argparse.ArgumentParser:
         "Resumable like experiment; results in OUT/ablations/<name>-<scale>/.",
     )
     ablation.add_argument("name", help="the ablation (list: show them)")
+    ablation.add_argument("--mazes", nargs="+", help="experiment 1's ablations: only these mazes")
     ablation.add_argument("--rows", nargs="+", help="only these rows (default: all; --dry-run lists them)")
     ablation.add_argument("--dry-run", action="store_true", help="list the rows and what each switches, train nothing")
     ablation.add_argument("--fast", action="store_true", help="the fast scale (also HRL_TEACH_FAST=1)")

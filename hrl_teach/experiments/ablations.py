@@ -38,6 +38,7 @@ __all__ = [
     "GROUP_WORDS",
     "Ablation",
     "AblationResult",
+    "ablation_folder",
     "ablation_rows",
     "get_ablation",
     "row_words",
@@ -230,8 +231,15 @@ def _select_claims(claims: pd.DataFrame, wanted: Sequence[str]) -> pd.DataFrame:
     return claims[keep]
 
 
+def ablation_folder(ablation: Ablation, base: Scale, root: str | Path | None = None) -> Path:
+    """``<root>/ablations/<name>[-<mazes>]-<scale tag>/`` (the mazes when they are not the ablation's own)."""
+    own = ABLATIONS.get(ablation.name)
+    mazes = "" if own is None or ablation.mazes == own.mazes else "-" + "-".join(ablation.mazes or ())
+    return (results_root() if root is None else Path(root)) / "ablations" / f"{ablation.name}{mazes}-{base.tag}"
+
+
 def run_ablation(
-    name: str,
+    name: str | Ablation,
     base: Scale | None = None,
     out_dir: str | Path | None = None,
     *,
@@ -240,14 +248,16 @@ def run_ablation(
 ) -> AblationResult:
     """Train the ablation's rows (all, or ``rows``) into ``out_dir/<row>/`` (resuming), and tabulate them.
 
+    ``name`` is an ablation's name or an :class:`Ablation` (e.g. one of :data:`ABLATIONS` with fewer mazes).
+
     ``base`` defaults to :meth:`Scale.paper`; the folder to ``results/ablations/<name>-<base tag>/``.
     Writes ``ablation.csv`` (one line per row and claim) and ``ablation.md``.
     """
     from hrl_teach.experiments.paper import get_experiment
 
-    ablation = get_ablation(name)
+    ablation = name if isinstance(name, Ablation) else get_ablation(name)
     base = base or Scale.paper()
-    out = Path(out_dir) if out_dir is not None else results_root() / "ablations" / f"{name}-{base.tag}"
+    out = Path(out_dir) if out_dir is not None else ablation_folder(ablation, base)
     all_rows = ablation_rows(ablation, base)
     chosen = list(all_rows) if rows is None else list(rows)
     unknown = [r for r in chosen if r not in all_rows]

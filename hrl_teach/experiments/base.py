@@ -67,6 +67,10 @@ class Scale:
     """Mazes of experiment 1 (the others run on four rooms, as in the paper)."""
     xis: tuple[float, ...] = tuple(round(0.01 * i, 2) for i in range(11))
     """Termination regularisers of experiment 4 (the paper: 0.00, 0.01, …, 0.10)."""
+    maze: str | None = None
+    """The maze of experiments 2 and 4; None: four rooms, as in the paper. (Experiment 3 always runs on four rooms:
+    its hand-set sub-goals are drawn for that maze.) The fast scale uses the large obstacle, where Option-Critic
+    converges in about 25,000 steps instead of about 130,000, and says so in every claim."""
     model_sizes: bool = True
     """Experiment 1 also trains PPO's four network sizes on four rooms (the paper's model-size table)."""
     name: str = "paper"
@@ -93,6 +97,10 @@ class Scale:
         if not self.xis or any(not (isinstance(x, (int, float)) and x >= 0) for x in self.xis):
             raise ValueError(f"xis must be one or more numbers ≥ 0, got {self.xis!r}")
         check_preset(self.preset)
+        if self.maze is not None:
+            from hrl_teach.envs.mazes import resolve_maze
+
+            resolve_maze(self.maze)  # an unknown maze is a one-line error naming the known ones
         if self.step_length is not None:
             RobotGeometry(step_length=self.step_length)  # a bad length is a one-line UserError
             object.__setattr__(self, "step_length", float(self.step_length))
@@ -154,11 +162,13 @@ class Scale:
 
     @classmethod
     def fast(cls) -> Scale:
-        """Minutes on two cores: 3 seeds, a 40,000-step cap, experiment 1 on the smallest maze, three values of ξ."""
+        """Minutes on two cores, and verdicts: 3 seeds, a 60,000-step cap; experiment 1 on the small obstacles,
+        experiments 2 and 4 on the large obstacle (converged well inside the cap), three values of ξ."""
         return cls(
             seeds=(0, 1, 2),
-            step_cap=40_000,
+            step_cap=60_000,
             mazes=("one_room_small_obstacles",),
+            maze="one_room_large_obstacle",
             xis=(0.0, 0.05, 0.1),
             model_sizes=False,
             name="fast",
@@ -293,6 +303,12 @@ def variant_conditions(scale: Scale, maze: str, variants: dict[str, dict[str, An
     ]
 
 
+def on_maze(text: str, agents: pd.DataFrame, paper_maze: str = "four_rooms") -> str:
+    """``text``, prefixed with the maze the agents ran on when it is not the paper's (``Scale.maze``)."""
+    mazes = sorted(set(agents["maze"])) if "maze" in agents.columns else []
+    return text if mazes in ([], [paper_maze]) else f"on {', '.join(mazes)}: {text}"
+
+
 def variant_claims(
     agents: pd.DataFrame,
     paper: pd.DataFrame,
@@ -313,7 +329,7 @@ def variant_claims(
         t_test(
             a[column],
             b[column],
-            claim=claim_texts[key],
+            claim=on_maze(claim_texts[key], agents),
             metric=metric,
             labels=labels,
             paper_means=(paper.loc[first, key], paper.loc[second, key]),

@@ -49,8 +49,9 @@ PAPER_RUNS = 20
 
 
 def conditions(scale: Scale) -> list[Condition]:
-    """Learned terminations, and critic-created sub-goals (the option ends every step), on four rooms."""
-    return variant_conditions(scale, MAZE, VARIANTS)
+    """Learned terminations, and critic-created sub-goals (the option ends every step), on four rooms
+    (or ``scale.maze``)."""
+    return variant_conditions(scale, scale.maze or MAZE, VARIANTS)
 
 
 def claims(agents: pd.DataFrame) -> pd.DataFrame:

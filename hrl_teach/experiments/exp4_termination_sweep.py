@@ -23,6 +23,7 @@ from hrl_teach.experiments.base import (
     Reproduction,
     Scale,
     default_scale,
+    on_maze,
     run_experiment,
     unless_all_capped,
 )
@@ -67,16 +68,17 @@ _PANELS = (_METRICS[1], _METRICS[0], _METRICS[2])
 
 def conditions(scale: Scale) -> list[Condition]:
     """One batch: every ξ of ``scale.xis`` × every seed, learned terminations, four rooms."""
+    maze = scale.maze or MAZE
     configs = [
-        preset("paper", maze=MAZE, seed=s, step_cap=scale.step_cap, xi=xi) for xi in scale.xis for s in scale.seeds
+        preset("paper", maze=maze, seed=s, step_cap=scale.step_cap, xi=xi) for xi in scale.xis for s in scale.seeds
     ]
-    return [Condition(f"sweep-{MAZE}", configs, {"maze": MAZE})]
+    return [Condition(f"sweep-{maze}", configs, {"maze": maze})]
 
 
 def claims(agents: pd.DataFrame) -> pd.DataFrame:
     """One-way ANOVA across ξ on convergence time, average option length and shortest path."""
     rows = [
-        one_way_anova(agents[column], agents["xi"], claim=claim, metric=metric, paper_p=PAPER_P[key])
+        one_way_anova(agents[column], agents["xi"], claim=on_maze(claim, agents), metric=metric, paper_p=PAPER_P[key])
         for column, key, claim, metric in _METRICS
     ]
     if "converged" in agents.columns:
