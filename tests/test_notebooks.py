@@ -92,7 +92,7 @@ def solved(nb: nbformat.NotebookNode) -> nbformat.NotebookNode:
 
 @pytest.fixture(scope="session")
 def kernel_specs(tmp_path_factory: pytest.TempPathFactory) -> KernelSpecManager:
-    """A kernel spec directory with one spec: this interpreter, fast mode, the inline backend."""
+    """A kernel spec directory with one spec: this interpreter and the inline backend (execute() sets the mode)."""
     root = tmp_path_factory.mktemp("kernels")
     spec_dir = root / KERNEL_NAME
     spec_dir.mkdir()
@@ -100,7 +100,7 @@ def kernel_specs(tmp_path_factory: pytest.TempPathFactory) -> KernelSpecManager:
         "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
         "display_name": "hrl_teach tests (fast mode)",
         "language": "python",
-        "env": {"HRL_TEACH_FAST": "1", "MPLBACKEND": "module://matplotlib_inline.backend_inline"},
+        "env": {"MPLBACKEND": "module://matplotlib_inline.backend_inline"},  # HRL_TEACH_FAST: execute() sets it
     }
     (spec_dir / "kernel.json").write_text(json.dumps(spec), encoding="utf-8")
     return KernelSpecManager(kernel_dirs=[str(root)])
@@ -113,6 +113,7 @@ def execute(
     *,
     cwd: Path = NOTEBOOK_DIR,
     timeout: int = CELL_TIMEOUT,
+    fast: str = "1",
 ) -> nbformat.NotebookNode:
     """Run ``nb`` (with a probe cell first) in the test kernel, in ``cwd``; fail with the failing cell's error."""
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
@@ -126,14 +127,14 @@ def execute(
         resources={"metadata": {"path": str(cwd)}},
     )
     try:
-        client.execute(env={**os.environ, "HRL_TEACH_FAST": "1"})
+        client.execute(env={**os.environ, "HRL_TEACH_FAST": fast})
     except CellExecutionError as exc:
         pytest.fail(f"{name}: a cell failed\n{exc}", pytrace=False)
     probe = json.loads(nb.cells[0].outputs[0]["text"])
     assert os.path.realpath(probe["executable"]) == os.path.realpath(sys.executable), (
         f"the kernel ran {probe['executable']}, not the test's interpreter {sys.executable}"
     )
-    assert probe["fast"] == "1", "the kernel did not get HRL_TEACH_FAST=1"
+    assert probe["fast"] == fast, f"the kernel did not get HRL_TEACH_FAST={fast}"
     return nb
 
 
@@ -286,9 +287,10 @@ def test_chapter_committed_without_outputs_or_exercises(path: Path):
 def test_chapter_runs_top_to_bottom(path: Path, kernel_specs: KernelSpecManager, tmp_path, monkeypatch):
     monkeypatch.setenv("HRL_TEACH_RESULTS", str(tmp_path))  # trains what it shows, whatever results/ holds
     nb = nbformat.read(path, as_version=4)
-    done = execute(nb, kernel_specs, path.name, cwd=CHAPTER_DIR, timeout=CHAPTER_CELL_TIMEOUT)
+    # the smoke scale (Scale.smoke: seconds, nothing converges): the fast scale's verdicts cost minutes per chapter
+    done = execute(nb, kernel_specs, path.name, cwd=CHAPTER_DIR, timeout=CHAPTER_CELL_TIMEOUT, fast="smoke")
     save_executed(done, path)
-    assert list(tmp_path.glob("*-fast*/**/checkpoint.pt")), f"{path.name} did not train into HRL_TEACH_RESULTS"
+    assert list(tmp_path.glob("*-smoke*/**/checkpoint.pt")), f"{path.name} did not train into HRL_TEACH_RESULTS"
     images = sum("image/png" in out.get("data", {}) for cell in done.cells for out in cell.get("outputs", []))
     assert images >= 2, f"{path.name}: expected its figures, found {images} images"
     tables = [

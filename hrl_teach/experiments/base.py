@@ -32,7 +32,7 @@ from typing import Any
 import pandas as pd
 from matplotlib.figure import Figure
 
-from hrl_teach.budget import fast_mode
+from hrl_teach.budget import fast_mode, smoke_mode
 from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.errors import UserError
 from hrl_teach.experiments.presets import apply_switches, check_preset, check_switches, preset_config
@@ -174,9 +174,26 @@ class Scale:
             name="fast",
         )
 
+    @classmethod
+    def smoke(cls) -> Scale:
+        """Seconds: 2 seeds, a 3,000-step cap (nothing converges, every claim inconclusive): how the tests run
+        the chapters (``HRL_TEACH_FAST=smoke``)."""
+        return cls(
+            seeds=(0, 1),
+            step_cap=3_000,
+            mazes=("one_room_small_obstacles",),
+            maze="one_room_large_obstacle",
+            xis=(0.0, 0.1),
+            model_sizes=False,
+            name="smoke",
+        )
+
 
 def default_scale() -> Scale:
-    """``Scale.fast()`` when ``HRL_TEACH_FAST=1`` (CI, class), else ``Scale.paper()``."""
+    """``Scale.fast()`` when ``HRL_TEACH_FAST=1`` (class, the main job), ``Scale.smoke()`` when it is ``smoke``
+    (the tests), else ``Scale.paper()``."""
+    if smoke_mode():
+        return Scale.smoke()
     return Scale.fast() if fast_mode() else Scale.paper()
 
 
