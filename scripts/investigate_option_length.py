@@ -11,6 +11,7 @@ same way, so that each hypothesis is one command and one CSV::
     python scripts/investigate_option_length.py step_length        # 0.42 m steps (Webots' 0.40-0.45)
     python scripts/investigate_option_length.py place_cells        # wider place cells (β's inputs)
     python scripts/investigate_option_length.py fairis             # the authors' rewards and counting
+    python scripts/investigate_option_length.py seed_spread --seeds 3 4 5 6 7 8   # more seeds at ξ = 0.01
     ... --seeds 0 1 2 --cap 150000
     python scripts/investigate_option_length.py scale epsilon      # both in one lockstep batch
 
@@ -33,6 +34,8 @@ The hypotheses, and what each run measures (docs/option_length_gap.md has the re
 * ``step_length`` (d): 0.42 m steps, the length the Webots robot really drove.
 * ``place_cells`` (c): the β head sees place cells of radius 0.4 m (our choice; the authors'
   radius is not in their code); 0.8 m cells let β generalise over a wider area.
+* ``seed_spread``: the paper's settings at ξ = 0.01 only, for more seeds: is there a lottery, an
+  occasional seed with long options that lifts a mean of five?
 * ``fairis`` (e): the authors' rewards (no goal reward, time limit terminal), 1001-step
   episodes, 0.42 m steps and counting.
 
@@ -229,13 +232,15 @@ def batches(hypothesis: str, seeds: list[int], cap: int) -> list[tuple[list, lis
     if hypothesis == "place_cells":
         configs = [replace(c, place_cell_radius=0.8) for c in at[0.01]]
         return [(configs, None, ["place cells r=0.8, ξ=0.01"] * len(seeds))]
+    if hypothesis == "seed_spread":
+        return [(at[0.01], None, ["paper, ξ=0.01"] * len(seeds))]
     if hypothesis == "fairis":
         configs = [preset("fairis", maze="four_rooms", step_cap=cap, seed=s) for s in seeds]
         return [(configs, None, ["fairis preset, ξ=0.01"] * len(seeds))]
     raise SystemExit(f"unknown hypothesis {hypothesis!r}")
 
 
-HYPOTHESES = ("averaging", "scale", "epsilon", "step_length", "place_cells", "fairis")
+HYPOTHESES = ("averaging", "seed_spread", "scale", "epsilon", "step_length", "place_cells", "fairis")
 
 
 def merged_batches(hypotheses: list[str], seeds: list[int], cap: int) -> list[tuple[list, list, list, list]]:
