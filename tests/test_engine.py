@@ -123,6 +123,17 @@ def test_checkpoints_come_every_two_percent_of_the_cap():
     assert all(t.checkpoint_every == 100 for t in engine.plan_tasks([OC], "/nonexistent/never-written", workers=1))
 
 
+def test_the_default_workers_are_the_cores_unless_hrl_teach_workers_says(monkeypatch):
+    monkeypatch.delenv("HRL_TEACH_WORKERS", raising=False)
+    assert engine.default_workers() == len(os.sched_getaffinity(0))
+    monkeypatch.setenv("HRL_TEACH_WORKERS", "3")
+    assert engine.EngineSpec().n_workers == 3 and engine.EngineSpec(workers=2).n_workers == 2
+    for bad in ("0", "two", "-1"):
+        monkeypatch.setenv("HRL_TEACH_WORKERS", bad)
+        with pytest.raises(UserError, match=f"HRL_TEACH_WORKERS='{bad}' is not a positive whole number"):
+            engine.default_workers()
+
+
 def test_engine_choices_are_checked_in_one_line():
     assert engine.EngineSpec().n_workers == engine.default_workers() >= 1
     with pytest.raises(UserError, match="unknown engine 'ray': choose one of local, dask"):
@@ -280,7 +291,7 @@ def test_the_cli_passes_workers_engine_and_address_through(tmp_path, monkeypatch
         seen.append(engine.current_engine())
         raise UserError("stop here")
 
-    monkeypatch.setattr(engine, "train_conditions", record)
+    monkeypatch.setattr(engine, "train_condition_sets", record)
     args = ["experiment", "4", "--seeds", "0", "--step-cap", "300", "--out", str(tmp_path), "--quiet"]
     assert main([*args, "--engine", "dask", "--workers", "3", "--address", "tcp://127.0.0.1:1"]) == 2
     assert main([*args, "--workers", "2"]) == 2

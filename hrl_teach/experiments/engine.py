@@ -76,8 +76,17 @@ SINGLE_THREAD_ENV = {
 }
 
 
+WORKERS_VARIABLE = "HRL_TEACH_WORKERS"
+"""An environment variable that sets the default number of workers (the tests set 1: pytest-xdist is parallel)."""
+
+
 def default_workers() -> int:
-    """The cores this process may run on (its CPU affinity, e.g. a Slurm allocation), else ``os.cpu_count()``."""
+    """``HRL_TEACH_WORKERS`` if set, else the cores this process may run on (its CPU affinity, e.g. a Slurm
+    allocation), else ``os.cpu_count()``."""
+    if (text := os.environ.get(WORKERS_VARIABLE, "").strip()) != "":
+        if not text.isdigit() or int(text) < 1:
+            raise UserError(f"{WORKERS_VARIABLE}={text!r} is not a positive whole number; unset it or fix it")
+        return int(text)
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
