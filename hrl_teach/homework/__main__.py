@@ -102,7 +102,9 @@ def _print_compact(table, pd) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m hrl_teach.homework", description=__doc__.split("\n", 1)[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m hrl_teach.homework", description="List the exercises, check one submission, grade a directory."
+    )
     sub = parser.add_subparsers(dest="command", required=True)
 
     sub.add_parser("list", help="the registered exercises").set_defaults(func=_cmd_list)
