@@ -144,3 +144,31 @@ def test_cli_ablation_lists_rows_and_refuses_unknown_ones(capsys):
     assert "has no row 'nope'" in capsys.readouterr().err
     assert main(["ablation", "exp9"]) == 2
     assert "unknown ablation 'exp9'" in capsys.readouterr().err
+
+
+def test_a_scale_moves_experiments_2_and_4_to_another_maze_and_their_claims_say_so():
+    from hrl_teach.experiments import exp2_critic_subgoals as exp2
+    from hrl_teach.experiments import exp3_handset_subgoals as exp3
+    from hrl_teach.experiments import exp4_termination_sweep as exp4
+    from hrl_teach.experiments.base import on_maze
+
+    moved = Scale(seeds=(0,), step_cap=100, maze="one_room_large_obstacle", xis=(0.0,))
+    for module in (exp2, exp4):
+        assert {c.maze for cond in module.conditions(moved) for c in cond.configs} == {"one_room_large_obstacle"}
+    assert {c.maze for cond in exp3.conditions(moved) for c in cond.configs} == {"four_rooms"}  # hand-set: four rooms
+    agents = pd.DataFrame({"maze": ["one_room_large_obstacle"] * 2})
+    assert on_maze("ξ changes things", agents) == "on one_room_large_obstacle: ξ changes things"
+    assert on_maze("ξ changes things", agents.assign(maze="four_rooms")) == "ξ changes things"
+    with pytest.raises(UserError, match="no_such_maze"):
+        Scale(maze="no_such_maze")
+
+
+def test_the_three_sizes_follow_hrl_teach_fast(monkeypatch):
+    from hrl_teach.experiments.base import default_scale
+
+    for value, name in (("smoke", "smoke"), ("1", "fast"), ("", "paper")):
+        monkeypatch.setenv("HRL_TEACH_FAST", value)
+        assert default_scale().name == name
+    fast, smoke = Scale.fast(), Scale.smoke()
+    assert fast.step_cap > smoke.step_cap and len(fast.seeds) > len(smoke.seeds)
+    assert fast.maze == smoke.maze == "one_room_large_obstacle" and fast.mazes == ("one_room_small_obstacles",)
