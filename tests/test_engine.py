@@ -10,6 +10,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -114,6 +115,18 @@ def test_a_trainer_declares_batch_invariance_and_only_those_conditions_are_split
     (tmp_path / "c" / "oc" / "plan.json").write_text(json.dumps({"agents": 3, "chunks": [[0, 2]]}))
     with pytest.raises(UserError, match=r"plan.json does not split this condition's 3 agents: delete"):
         engine.plan_tasks([OC], tmp_path / "c", workers=2)
+
+
+def test_a_condition_that_would_outlast_the_rest_is_split_by_its_cost(tmp_path):
+    ppo = Condition(
+        "ppo", [replace(c, step_cap=1000) for c in PPO.configs] + [replace(PPO.configs[0], seed=9, step_cap=1000)]
+    )
+    oc = Condition("oc", [replace(c, step_cap=1000) for c in OC.configs])
+    assert engine.task_cost(ppo.configs) == 3 * 1000 * engine.STEP_COST["ppo"]
+    assert engine.task_cost(oc.configs) == 3 * 1000 * engine.STEP_COST["option_critic"]
+    tasks = engine.plan_tasks([oc, ppo], tmp_path, workers=2)  # PPO alone is most of the work: shared out
+    assert [t.label for t in tasks] == ["oc", "ppo/agents-0-1", "ppo/agents-2-2"]
+    assert [t.label for t in engine.plan_tasks([oc, ppo], tmp_path / "one", workers=1)] == ["oc", "ppo"]
 
 
 def test_checkpoints_come_every_two_percent_of_the_cap():

@@ -19,6 +19,7 @@ rows (Option-Critic under a PPO-only switch) are trained once. ``hrl-teach ablat
 
 from __future__ import annotations
 
+import datetime
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -289,11 +290,26 @@ def run_ablation(
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "ablation.csv", index=False)
     (out / "ablation.md").write_text(ablation_markdown(table), encoding="utf-8")
-    (out / "ablation.json").write_text(
-        json.dumps({"ablation": ablation.name, "question": ablation.question, "rows": chosen}, indent=1),
-        encoding="utf-8",
-    )
+    about = {
+        "ablation": ablation.name,
+        "question": ablation.question,
+        "rows": chosen,
+        "written": datetime.date.today().isoformat(),
+        "scale": {"seeds": list(base.seeds), "step_cap": base.step_cap, "mazes": list(ablation.mazes or base.mazes)},
+        "machines": _machines(out / chosen[0]) if chosen else [],
+    }
+    (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
+
+
+def _machines(folder: Path) -> list[str]:
+    """The CPUs and torch versions that trained in ``folder`` (its ``environment.json``), one line each."""
+    try:
+        runs = json.loads((folder / "environment.json").read_text(encoding="utf-8")).get("runs", [])
+    except (OSError, ValueError, AttributeError):
+        return []
+    lines = {f"{r.get('cpu')}, {r.get('cores')} cores, torch {r.get('torch')}, numba {r.get('numba')}" for r in runs}
+    return sorted(lines)
 
 
 def row_words(row: str) -> str:

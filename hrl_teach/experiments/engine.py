@@ -58,6 +58,7 @@ __all__ = [
     "plan_folder_tasks",
     "plan_tasks",
     "run_task",
+    "task_cost",
     "train_condition_sets",
     "train_conditions",
     "using_engine",
@@ -219,9 +220,24 @@ def _saved_plan(folder: Path, n_agents: int) -> list[tuple[int, int]] | None:
     return [(a, b) for a, b in chunks]
 
 
+#: Relative cost of one agent-step, by trainer (measured on the 2-core development VM, 2026-12-20: PPO with the
+#: paper's 1.3 M-parameter network about 180 agent-steps/s per core, Option-Critic 2,000–4,000): the engine's
+#: estimate of a task's length, to start the longest first and to split a condition that would outlast the rest.
+STEP_COST = {"option_critic": 1.0, "ppo": 15.0}
+
+
+def task_cost(configs: Sequence[Any]) -> float:
+    """Every agent's step cap times its trainer's :data:`STEP_COST`: how long a task is expected to take."""
+    from hrl_teach.experiments import runner
+
+    caps = [_step_cap(c) or 0 for c in configs]
+    return sum(caps) * STEP_COST.get(runner._kind_of(configs), 1.0)
+
+
 def _chunk_counts(conditions: Sequence[Any], fixed: dict[int, int], workers: int) -> list[int]:
     """Chunks per condition (by position): split the splittable one with the most agents per chunk until each
-    worker has a task."""
+    worker has a task; then, while a condition's chunks would each cost more than a worker's fair share of the
+    whole (:func:`task_cost`), split it further (up to one chunk per worker)."""
     counts = [fixed.get(i, 1) for i in range(len(conditions))]
     free = [
         i for i, c in enumerate(conditions) if i not in fixed and len(c.configs) > 1 and is_batch_invariant(c.configs)
@@ -232,7 +248,16 @@ def _chunk_counts(conditions: Sequence[Any], fixed: dict[int, int], workers: int
             break
         widest = max(candidates, key=lambda i: len(conditions[i].configs) / counts[i])
         counts[widest] += 1
-    return counts
+    costs = [task_cost(c.configs) for c in conditions]
+    share = sum(costs) / max(1, workers)
+    while True:
+        candidates = [
+            i for i in free if counts[i] < min(workers, len(conditions[i].configs)) and costs[i] / counts[i] > share
+        ]
+        if not candidates:
+            return counts
+        dearest = max(candidates, key=lambda i: costs[i] / counts[i])
+        counts[dearest] += 1
 
 
 def plan_tasks(
@@ -607,7 +632,7 @@ def train_condition_sets(
         slots = engine.n_workers if executor is None else executor.slots(engine.workers)
         tasks = plan_folder_tasks([placed[i] for i in unique], slots, checkpoint_every)
         done = [i for i, t in enumerate(tasks) if _finished_before(t)]  # read back here: no worker needed
-        order = sorted(set(range(len(tasks))) - set(done), key=lambda i: -(tasks[i].agent_steps or 0))  # longest 1st
+        order = sorted(set(range(len(tasks))) - set(done), key=lambda i: -task_cost(tasks[i].configs))  # longest 1st
         executor = executor or _local_executor(slots, len(order))
         bar = _Progress(tasks, desc or ", ".join(Path(d).name for _, d in sets), progress)
         results = dict(zip(order, executor.run([tasks[i] for i in order]), strict=True)) if order else {}
