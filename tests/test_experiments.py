@@ -182,7 +182,7 @@ def test_experiment_runs_writes_its_tables_and_reads_a_finished_run_back(tmp_pat
 def test_an_interrupted_experiment_finishes_the_missing_conditions_only(tmp_path):
     conditions = exp2.conditions(TINY)
     first, _ = run_conditions(conditions[:1], tmp_path, progress=False)  # "interrupted" after one condition
-    checkpoints = sorted((tmp_path / conditions[0].name).glob("*/checkpoint.pt"))  # one per shard of agents
+    checkpoints = sorted((tmp_path / conditions[0].name).rglob("checkpoint.pt"))  # one, or one per shard of agents
     assert checkpoints
     stamps = [p.stat().st_mtime_ns for p in checkpoints]
     agents, episodes = run_conditions(conditions, tmp_path, progress=False)
