@@ -17,26 +17,27 @@ from hrl_teach.experiments import engine
 from hrl_teach.experiments.ablations import ABLATIONS, EXPENSIVE, GROUPS, ablation_rows, group_switches
 from hrl_teach.experiments.base import Condition, Scale
 from hrl_teach.experiments.exp1_ppo_vs_oc import conditions as exp1_conditions
-from hrl_teach.experiments.presets import FAIRIS_PPO_CAP_FACTOR, apply_switches, preset_config, preset_switches
+from hrl_teach.experiments.presets import (
+    FAIRIS_PPO_CAP_FACTOR,
+    SWITCH_TARGETS,
+    apply_switches,
+    preset_config,
+    preset_switches,
+)
 from hrl_teach.experiments.result import Reproduction
 from hrl_teach.verdict import Verdict
 
 SCALE = Scale(seeds=(0, 1), step_cap=1000, mazes=("four_rooms",), model_sizes=False, name="t")
 
 
-def _fields_of(kind: str) -> set[str]:
-    target = {"option_critic": ("oc", "*"), "ppo": ("ppo", "*")}[kind]
-    return {name for t, names in GROUPS.values() if t in target for name in names}
+def _fields_of(kind: str) -> list[str]:
+    """Every field the groups set on ``kind``'s config, once per group that sets it."""
+    return [name for t, names in GROUPS.values() if kind in SWITCH_TARGETS[t] for name in names]
 
 
 @pytest.mark.parametrize("kind", ["option_critic", "ppo"])
 def test_the_switch_groups_are_exactly_the_fairis_preset_each_field_once(kind):
-    covered = [
-        name
-        for t, names in GROUPS.values()
-        if t in {"option_critic": ("oc", "*"), "ppo": ("ppo", "*")}[kind]
-        for name in names
-    ]
+    covered = _fields_of(kind)
     assert len(covered) == len(set(covered))  # no field in two groups
     assert set(covered) == set(preset_switches(kind))
 

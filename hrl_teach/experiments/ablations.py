@@ -30,7 +30,7 @@ import pandas as pd
 
 from hrl_teach.errors import UserError
 from hrl_teach.experiments.base import ExperimentJob, Scale, run_experiments
-from hrl_teach.experiments.presets import FAIRIS_PPO_CAP_FACTOR, preset_switches
+from hrl_teach.experiments.presets import FAIRIS_PPO_CAP_FACTOR, SWITCH_TARGETS, preset_switches
 from hrl_teach.paths import results_root
 
 __all__ = [
@@ -103,9 +103,8 @@ def group_switches(group: str, scale: Scale) -> tuple[tuple[str, Any], ...]:
     target, names = GROUPS[group]
     if group == "ppo_cap":
         return (("ppo.step_cap", FAIRIS_PPO_CAP_FACTOR * scale.step_cap),)
-    kinds = {"oc": ("option_critic",), "ppo": ("ppo",), "*": ("option_critic", "ppo")}[target]
     values = {}
-    for kind in kinds:
+    for kind in SWITCH_TARGETS[target]:
         fairis = preset_switches(kind)
         for name in names:
             values[name] = fairis[name]
