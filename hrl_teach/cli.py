@@ -485,6 +485,8 @@ def _scale_from_args(args: argparse.Namespace) -> Any:
         overrides["seeds"] = tuple(args.seeds)
     if args.step_cap is not None:
         overrides["step_cap"] = args.step_cap
+    if getattr(args, "xis", None) is not None:
+        overrides["xis"] = tuple(_distinct(args.xis, "--xis", "ξ"))
     if overrides:
         scale = replace(scale, name=f"{scale.name}-custom", **overrides)
     return replace(scale, preset=getattr(args, "preset", "default"), step_length=getattr(args, "step_length", None))
@@ -544,6 +546,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from hrl_teach.paths import default_figures_dir
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
+    if args.xis is not None and 4 not in numbers:
+        print(f"error: --xis chooses experiment 4's ξ; experiment {args.which} has none (drop --xis)", file=sys.stderr)
+        return 2
     try:
         scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)
@@ -623,6 +628,8 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
                     f"--mazes is for experiment 1's ablations; {ablation.name} runs experiment {ablation.experiment}"
                 )
             ablation = replace(ablation, mazes=tuple(args.mazes))
+        if args.xis is not None and ablation.experiment != 4:
+            raise ValueError(f"--xis is for experiment 4's ablation; {ablation.name} runs experiment {ablation.experiment}")
         scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)
         rows = ablation_rows(ablation, scale)
@@ -724,6 +731,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--runs", type=_positive_int, help="seeds 0 … N−1 per condition (the paper ran 20 for experiment 2; default 5)"
     )
     experiment.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
+    experiment.add_argument("--xis", type=_xi, nargs="+", help="experiment 4: only these ξ (default 0.00, 0.01, … 0.10)")
     experiment.add_argument(
         "--preset",
         default="default",
@@ -763,6 +771,7 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument("--seeds", type=int, nargs="+", help="override the scale's seeds")
     ablation.add_argument("--runs", type=_positive_int, help="seeds 0 … N−1 per condition")
     ablation.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
+    ablation.add_argument("--xis", type=_xi, nargs="+", help="experiment 4's ablation: only these ξ")
     ablation.add_argument("--out", help="results root (default: the checkout's results/)")
     ablation.add_argument("--quiet", action="store_true", help="no progress bars")
     ablation.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
@@ -818,6 +827,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("\nhrl-teach: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (``hrl-teach ... | head``): stop quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as exc:
         if exc.filename is None:  # not about a path: a bug, keep its traceback
             raise

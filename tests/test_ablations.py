@@ -173,3 +173,39 @@ def test_the_three_sizes_follow_hrl_teach_fast(monkeypatch):
     fast, smoke = Scale.fast(), Scale.smoke()
     assert fast.step_cap > smoke.step_cap and len(fast.seeds) > len(smoke.seeds)
     assert fast.maze == smoke.maze == "one_room_large_obstacle" and fast.mazes == ("one_room_small_obstacles",)
+
+
+def test_xis_choose_experiment_4s_sweep_and_are_refused_elsewhere(capsys):
+    import argparse
+
+    from hrl_teach.cli import _scale_from_args
+
+    args = argparse.Namespace(fast=False, seeds=None, runs=3, step_cap=250_000, xis=[0.0, 0.01, 0.1])
+    scale = _scale_from_args(args)
+    assert scale.xis == (0.0, 0.01, 0.1) and scale.seeds == (0, 1, 2) and scale.name == "paper-3runs-custom"
+    assert main(["ablation", "exp4-option-length", "--xis", "0", "0.01", "0.01", "--dry-run"]) == 2
+    assert "--xis lists 0.01 more than once" in capsys.readouterr().err
+    assert main(["ablation", "exp2", "--xis", "0.1", "--dry-run"]) == 2
+    assert "--xis is for experiment 4's ablation" in capsys.readouterr().err
+    assert main(["experiment", "2", "--xis", "0.1"]) == 2
+    assert "experiment 2 has none (drop --xis)" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["experiment", "4", "--xis", "inf"])
+    assert "finite number" in capsys.readouterr().err
+
+
+def test_a_closed_pipe_ends_the_command_quietly(tmp_path, monkeypatch):
+    import io
+    import sys
+
+    class ClosedPipe(io.StringIO):  # what ``hrl-teach ... | head -1`` leaves once head has exited
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def fileno(self):
+            return placeholder.fileno()
+
+    placeholder = (tmp_path / "stdout").open("w")
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    assert main(["ablation", "exp4-option-length", "--dry-run"]) == 0
+    placeholder.close()
