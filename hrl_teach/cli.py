@@ -629,7 +629,9 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
                 )
             ablation = replace(ablation, mazes=tuple(args.mazes))
         if args.xis is not None and ablation.experiment != 4:
-            raise ValueError(f"--xis is for experiment 4's ablation; {ablation.name} runs experiment {ablation.experiment}")
+            raise ValueError(
+                f"--xis is for experiment 4's ablation; {ablation.name} runs experiment {ablation.experiment}"
+            )
         scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)
         rows = ablation_rows(ablation, scale)
@@ -731,7 +733,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--runs", type=_positive_int, help="seeds 0 … N−1 per condition (the paper ran 20 for experiment 2; default 5)"
     )
     experiment.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
-    experiment.add_argument("--xis", type=_xi, nargs="+", help="experiment 4: only these ξ (default 0.00, 0.01, … 0.10)")
+    experiment.add_argument("--xis", type=_xi, nargs="+", help="experiment 4: only these ξ (default 0.00 … 0.10)")
     experiment.add_argument(
         "--preset",
         default="default",
