@@ -209,3 +209,32 @@ def test_a_closed_pipe_ends_the_command_quietly(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "stdout", ClosedPipe())
     assert main(["ablation", "exp4-option-length", "--dry-run"]) == 0
     placeholder.close()
+
+
+def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_path):
+    from hrl_teach.experiments.ablations import read_ablation, run_ablation
+
+    base = Scale(seeds=(0, 1), step_cap=4000, maze="one_room_large_obstacle", name="t")
+    result = run_ablation("exp2", base, tmp_path / "exp2", rows=["default", "oc_counting"], progress=False)
+    out = result.out_dir
+    for name in ("ablation.csv", "ablation.md", "tables.csv", "ablation.json"):
+        assert (out / name).is_file(), name
+    tables = pd.read_csv(out / "tables.csv")
+    assert list(tables.row.unique()) == ["default", "oc_counting"] and (tables.seeds == 2).all()
+    committed = tmp_path / "committed"
+    committed.mkdir()
+    for name, target in (("ablation.csv", "x.csv"), ("ablation.json", "x.json"), ("tables.csv", "x-tables.csv")):
+        (committed / target).write_bytes((out / name).read_bytes())
+    measured = read_ablation(committed / "x")
+    assert len(measured.tables) == len(tables) and measured.about["rows"] == ["default", "oc_counting"]
+    assert "seeds 0–1 (2), cap 4,000 steps" in measured.provenance()
+    path = measured.claim("default", "shortest path (steps)")
+    assert path["first"] > 0 and path["second"] > 0  # "learned / every-step" split into the two means
+    paths = measured.tables.pivot(index="variant", columns="row", values="shortest path (ours)")
+    assert paths["default"].notna().all()  # both variants reached the goal within 4,000 steps
+    # counting in points reports each variant's path one higher; the training itself is the same
+    assert (paths["oc_counting"] - paths["default"]).tolist() == [1.0, 1.0]
+    with pytest.raises(KeyError, match="0 claims lines"):
+        measured.claim("fairis", "shortest path (steps)")
+    with pytest.raises(UserError, match="cannot read the ablation"):
+        read_ablation(tmp_path / "missing")

@@ -39,9 +39,11 @@ __all__ = [
     "GROUP_WORDS",
     "Ablation",
     "AblationResult",
+    "MeasuredAblation",
     "ablation_folder",
     "ablation_rows",
     "get_ablation",
+    "read_ablation",
     "row_words",
     "run_ablation",
 ]
@@ -251,7 +253,9 @@ def run_ablation(
     ``name`` is an ablation's name or an :class:`Ablation` (e.g. one of :data:`ABLATIONS` with fewer mazes).
 
     ``base`` defaults to :meth:`Scale.paper`; the folder to ``results/ablations/<name>-<base tag>/``.
-    Writes ``ablation.csv`` (one line per row and claim) and ``ablation.md``.
+    Writes ``ablation.csv`` (one line per row and claim), ``ablation.md``, ``tables.csv`` (every row's
+    paper table: per condition the seeds, how many converged and the means) and ``ablation.json`` (the
+    scale, date and machines).
     """
     from hrl_teach.experiments.paper import get_experiment
 
@@ -288,6 +292,8 @@ def run_ablation(
     table = pd.DataFrame(lines)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "ablation.csv", index=False)
+    tables = [result.paper_table.assign(row=row) for row, result in zip(chosen, results, strict=True)]
+    pd.concat(tables, ignore_index=True)[["row", *tables[0].columns[:-1]]].to_csv(out / "tables.csv", index=False)
     (out / "ablation.md").write_text(ablation_markdown(table), encoding="utf-8")
     about = {
         "ablation": ablation.name,
@@ -346,3 +352,59 @@ def ablation_markdown(table: pd.DataFrame) -> str:
             parts.append(f"| {line.row} | {line.switches} | {line.ours} | {_p(line.p_value)} | {line.verdict} |")
         parts.append("")
     return "\n".join(parts)
+
+
+@dataclass
+class MeasuredAblation:
+    """An ablation as committed beside the chapters (:func:`read_ablation`): claims, paper tables, provenance."""
+
+    claims: pd.DataFrame
+    """``ablation.csv`` with the two groups' means split out of ``ours`` as ``first`` and ``second`` (the order
+    the claim names them, e.g. PPO then OC), NaN where a claim has no two groups (experiment 4)."""
+    tables: pd.DataFrame
+    """``tables.csv``: every row's paper table, with a ``row`` column (empty if the file is absent)."""
+    about: dict[str, Any]
+    """``ablation.json``: the ablation, its rows, the date written, the scale and the machines."""
+
+    def claim(self, row: str, metric: str, claim: str = "") -> pd.Series:
+        """The one claims line of ``row`` whose metric is ``metric`` (and whose claim contains ``claim``)."""
+        lines = self.claims[
+            (self.claims.row == row) & (self.claims.metric == metric) & self.claims.claim.str.contains(claim)
+        ]
+        if len(lines) != 1:
+            raise KeyError(f"{len(lines)} claims lines for row {row!r}, metric {metric!r}, claim {claim!r}")
+        return lines.iloc[0]
+
+    def provenance(self) -> str:
+        """One line: date, machines, seeds and cap, as every measured table must carry."""
+        scale = self.about.get("scale", {})
+        seeds = scale.get("seeds", [])
+        return (
+            f"measured {self.about.get('written')} on {'; '.join(self.about.get('machines', [])) or '?'}; "
+            f"seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}), cap {scale.get('step_cap', 0):,} steps"
+            if seeds
+            else f"measured {self.about.get('written')}"
+        )
+
+
+def read_ablation(stem: str | Path) -> MeasuredAblation:
+    """Read ``<stem>.csv``, ``<stem>.json`` and (if present) ``<stem>-tables.csv`` (see ``chapters/ablations``).
+
+    ``stem`` is a path without suffix, e.g. ``Path("ablations") / "exp2"``. The files are an ablation folder's
+    ``ablation.csv``, ``ablation.json`` and ``tables.csv`` under these names (:func:`run_ablation` writes them).
+    """
+    stem = Path(stem)
+    try:
+        claims = pd.read_csv(stem.with_name(stem.name + ".csv"))
+        about = json.loads(stem.with_name(stem.name + ".json").read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise UserError(f"cannot read the ablation {stem}: {exc}; copy it from its results folder first") from None
+    pairs = claims["ours"].astype(str).str.replace(",", "").str.split(" / ", expand=True)
+    if pairs.shape[1] == 2:
+        claims["first"] = pd.to_numeric(pairs[0], errors="coerce")
+        claims["second"] = pd.to_numeric(pairs[1], errors="coerce")
+    else:
+        claims["first"] = claims["second"] = float("nan")
+    tables_path = stem.with_name(stem.name + "-tables.csv")
+    tables = pd.read_csv(tables_path) if tables_path.exists() else pd.DataFrame()
+    return MeasuredAblation(claims, tables, about)
