@@ -7,4 +7,4 @@ bash scripts/setup.sh
 . .venv/bin/activate
 ruff check .
 ruff format --check .
-python -m pytest -n 2 --durations=40 "$@"
+python -m pytest -n 2 --dist worksteal --durations=40 "$@"
