@@ -408,3 +408,58 @@ def read_ablation(stem: str | Path) -> MeasuredAblation:
     tables_path = stem.with_name(stem.name + "-tables.csv")
     tables = pd.read_csv(tables_path) if tables_path.exists() else pd.DataFrame()
     return MeasuredAblation(claims, tables, about)
+
+
+#: Short column names for the claims' metrics in :func:`readme_block`.
+_METRIC_SHORT = {
+    "convergence time (steps)": "convergence",
+    "shortest path (steps)": "shortest path",
+    "average option length (steps)": "option length",
+}
+
+
+#: What the two numbers of a claims cell are, per experiment (the order the claims name the groups).
+_GROUP_ORDER = {
+    1: "PPO / OC",
+    2: "learned / every-step",
+    3: "model-set / hand-set",
+    4: "the lowest … the highest mean over ξ",
+}
+
+
+def readme_block(stems: Sequence[str | Path]) -> str:
+    """The README's measured-ablations block: per committed ablation a heading line with its provenance, then one
+    line per row and one column per claim (ours, p, verdict). Generated, so that every number is the CSV's
+    (``tests/test_readme_ablations.py`` keeps the README's copy equal to this)."""
+    parts = []
+    for stem in stems:
+        measured = read_ablation(stem)
+        claims = measured.claims
+        about = measured.about
+        mazes = ", ".join(about.get("scale", {}).get("mazes", []))
+        own = ABLATIONS.get(about.get("ablation"))
+        groups = _GROUP_ORDER.get(own.experiment if own else 0, "ours")
+        parts.append(
+            f"**`{Path(stem).name}`** ({about.get('ablation')}: {mazes}; {measured.provenance()}; cells: {groups})\n"
+        )
+        order = list(dict.fromkeys(claims["claim"]))
+        paper = claims.drop_duplicates("claim").set_index("claim")
+        header = " | ".join(
+            f"{_METRIC_SHORT.get(paper.loc[c, 'metric'], paper.loc[c, 'metric'])}: {c.split(': ')[-1]}" for c in order
+        )
+        parts.append(f"| row | {header} |")
+        parts.append("|---|" + "---|" * len(order))
+        papers = " | ".join(f"{paper.loc[c, 'paper'] or '—'} (p {_p(paper.loc[c, 'paper_p'])})" for c in order)
+        parts.append(f"| the paper | {papers} |")
+        for row in dict.fromkeys(claims["row"]):
+            cells = []
+            for c in order:
+                line = claims[(claims.row == row) & (claims.claim == c)]
+                if line.empty:
+                    cells.append("—")
+                    continue
+                line = line.iloc[0]
+                cells.append(f"{line.ours} (p {_p(line.p_value)}) {line.verdict}")
+            parts.append(f"| `{row}` | " + " | ".join(cells) + " |")
+        parts.append("")
+    return "\n".join(parts).rstrip("\n") + "\n"
