@@ -234,6 +234,9 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
     assert paths["default"].notna().all()  # both variants reached the goal within 4,000 steps
     # counting in points reports each variant's path one higher; the training itself is the same
     assert (paths["oc_counting"] - paths["default"]).tolist() == [1.0, 1.0]
+    summary = measured.summary()
+    assert list(summary.index) == ["default", "oc_counting"]
+    assert summary[("shortest path (ours)", "learned")].tolist() == paths.loc["learned"].round(1).tolist()
     with pytest.raises(KeyError, match="0 claims lines"):
         measured.claim("fairis", "shortest path (steps)")
     with pytest.raises(UserError, match="cannot read the ablation"):

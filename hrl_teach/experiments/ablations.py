@@ -375,6 +375,14 @@ class MeasuredAblation:
             raise KeyError(f"{len(lines)} claims lines for row {row!r}, metric {metric!r}, claim {claim!r}")
         return lines.iloc[0]
 
+    def summary(self) -> pd.DataFrame:
+        """Per row (in the order run) and group (algorithm, variant or ξ): seeds converged and our means."""
+        tables = self.tables
+        group = next(c for c in ("algorithm", "variant", "xi") if c in tables.columns)
+        values = [c for c in tables.columns if c == "converged" or c.endswith("(ours)")]
+        wide = tables.pivot(index="row", columns=group, values=values)
+        return wide.loc[list(dict.fromkeys(tables.row))].round(1)
+
     def provenance(self) -> str:
         """One line: date, machines, seeds and cap, as every measured table must carry."""
         scale = self.about.get("scale", {})
