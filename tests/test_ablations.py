@@ -217,16 +217,23 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
     base = Scale(seeds=(0, 1), step_cap=4000, maze="one_room_large_obstacle", name="t")
     result = run_ablation("exp2", base, tmp_path / "exp2", rows=["default", "oc_counting"], progress=False)
     out = result.out_dir
-    for name in ("ablation.csv", "ablation.md", "tables.csv", "ablation.json"):
+    for name in ("ablation.csv", "ablation.md", "tables.csv", "agents.csv", "ablation.json"):
         assert (out / name).is_file(), name
     tables = pd.read_csv(out / "tables.csv")
     assert list(tables.row.unique()) == ["default", "oc_counting"] and (tables.seeds == 2).all()
     committed = tmp_path / "committed"
     committed.mkdir()
-    for name, target in (("ablation.csv", "x.csv"), ("ablation.json", "x.json"), ("tables.csv", "x-tables.csv")):
+    copies = {
+        "ablation.csv": "x.csv",
+        "ablation.json": "x.json",
+        "tables.csv": "x-tables.csv",
+        "agents.csv": "x-agents.csv",
+    }
+    for name, target in copies.items():
         (committed / target).write_bytes((out / name).read_bytes())
     measured = read_ablation(committed / "x")
     assert len(measured.tables) == len(tables) and measured.about["rows"] == ["default", "oc_counting"]
+    assert len(measured.agents) == 8 and set(measured.agents.seed) == {0, 1}  # 2 rows × 2 variants × 2 seeds
     assert "seeds 0–1 (2), cap 4,000 steps" in measured.provenance()
     path = measured.claim("default", "shortest path (steps)")
     assert path["first"] > 0 and path["second"] > 0  # "learned / every-step" split into the two means

@@ -254,8 +254,8 @@ def run_ablation(
 
     ``base`` defaults to :meth:`Scale.paper`; the folder to ``results/ablations/<name>-<base tag>/``.
     Writes ``ablation.csv`` (one line per row and claim), ``ablation.md``, ``tables.csv`` (every row's
-    paper table: per condition the seeds, how many converged and the means) and ``ablation.json`` (the
-    scale, date and machines).
+    paper table: per condition the seeds, how many converged and the means), ``agents.csv`` (every agent
+    of every row) and ``ablation.json`` (the scale, date and machines).
     """
     from hrl_teach.experiments.paper import get_experiment
 
@@ -294,6 +294,8 @@ def run_ablation(
     table.to_csv(out / "ablation.csv", index=False)
     tables = [result.paper_table.assign(row=row) for row, result in zip(chosen, results, strict=True)]
     pd.concat(tables, ignore_index=True)[["row", *tables[0].columns[:-1]]].to_csv(out / "tables.csv", index=False)
+    agents = [result.agents.assign(row=row) for row, result in zip(chosen, results, strict=True)]
+    pd.concat(agents, ignore_index=True)[["row", *agents[0].columns[:-1]]].to_csv(out / "agents.csv", index=False)
     (out / "ablation.md").write_text(ablation_markdown(table), encoding="utf-8")
     about = {
         "ablation": ablation.name,
@@ -363,6 +365,8 @@ class MeasuredAblation:
     the claim names them, e.g. PPO then OC), NaN where a claim has no two groups (experiment 4)."""
     tables: pd.DataFrame
     """``tables.csv``: every row's paper table, with a ``row`` column (empty if the file is absent)."""
+    agents: pd.DataFrame
+    """``agents.csv``: every agent of every row, with a ``row`` column (empty if the file is absent)."""
     about: dict[str, Any]
     """``ablation.json``: the ablation, its rows, the date written, the scale and the machines."""
 
@@ -396,10 +400,11 @@ class MeasuredAblation:
 
 
 def read_ablation(stem: str | Path) -> MeasuredAblation:
-    """Read ``<stem>.csv``, ``<stem>.json`` and (if present) ``<stem>-tables.csv`` (see ``chapters/ablations``).
+    """Read ``<stem>.csv``, ``<stem>.json`` and, if present, ``<stem>-tables.csv`` and ``<stem>-agents.csv``.
 
-    ``stem`` is a path without suffix, e.g. ``Path("ablations") / "exp2"``. The files are an ablation folder's
-    ``ablation.csv``, ``ablation.json`` and ``tables.csv`` under these names (:func:`run_ablation` writes them).
+    ``stem`` is a path without suffix, e.g. ``Path("ablations") / "exp2"`` (``chapters/ablations``). The files are
+    an ablation folder's ``ablation.csv``, ``ablation.json``, ``tables.csv`` and ``agents.csv`` under these names
+    (:func:`run_ablation` writes them).
     """
     stem = Path(stem)
     try:
@@ -413,9 +418,11 @@ def read_ablation(stem: str | Path) -> MeasuredAblation:
         claims["second"] = pd.to_numeric(pairs[1], errors="coerce")
     else:
         claims["first"] = claims["second"] = float("nan")
-    tables_path = stem.with_name(stem.name + "-tables.csv")
-    tables = pd.read_csv(tables_path) if tables_path.exists() else pd.DataFrame()
-    return MeasuredAblation(claims, tables, about)
+    optional = []
+    for part in ("tables", "agents"):
+        path = stem.with_name(f"{stem.name}-{part}.csv")
+        optional.append(pd.read_csv(path) if path.exists() else pd.DataFrame())
+    return MeasuredAblation(claims, *optional, about)
 
 
 #: Short column names for the claims' metrics in :func:`readme_block`.
