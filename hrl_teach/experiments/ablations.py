@@ -391,12 +391,15 @@ class MeasuredAblation:
         """One line: date, machines, seeds and cap, as every measured table must carry."""
         scale = self.about.get("scale", {})
         seeds = scale.get("seeds", [])
-        return (
-            f"measured {self.about.get('written')} on {'; '.join(self.about.get('machines', [])) or '?'}; "
-            f"seeds {seeds[0]}–{seeds[-1]} ({len(seeds)}), cap {scale.get('step_cap', 0):,} steps"
-            if seeds
-            else f"measured {self.about.get('written')}"
-        )
+        if not seeds:
+            return f"measured {self.about.get('written')}"
+        which = f"seeds {seeds[0]}–{seeds[-1]} ({len(seeds)})"
+        per_row = self.claims.groupby("row", sort=False)["seeds"].first() if "seeds" in self.claims else None
+        if per_row is not None and (per_row != len(seeds)).any():  # a row with its own runs, e.g. default-20runs
+            others = ", ".join(f"{row}: {n}" for row, n in per_row.items() if n != len(seeds))
+            which += f" ({others} seeds from 0)"
+        machines = "; ".join(self.about.get("machines", [])) or "?"
+        return f"measured {self.about.get('written')} on {machines}; {which}, cap {scale.get('step_cap', 0):,} steps"
 
 
 def read_ablation(stem: str | Path) -> MeasuredAblation:
