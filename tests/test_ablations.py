@@ -234,6 +234,7 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
     measured = read_ablation(committed / "x")
     assert len(measured.tables) == len(tables) and measured.about["rows"] == ["default", "oc_counting"]
     assert len(measured.agents) == 8 and set(measured.agents.seed) == {0, 1}  # 2 rows × 2 variants × 2 seeds
+    assert measured.about["scale"]["mazes"] == ["one_room_large_obstacle"]  # where the agents trained
     assert "seeds 0–1 (2), cap 4,000 steps" in measured.provenance()
     path = measured.claim("default", "shortest path (steps)")
     assert path["first"] > 0 and path["second"] > 0  # "learned / every-step" split into the two means

@@ -302,11 +302,16 @@ def run_ablation(
         "question": ablation.question,
         "rows": chosen,
         "written": datetime.date.today().isoformat(),
-        "scale": {"seeds": list(base.seeds), "step_cap": base.step_cap, "mazes": list(ablation.mazes or base.mazes)},
+        "scale": {"seeds": list(base.seeds), "step_cap": base.step_cap, "mazes": _trained_mazes(results)},
         "machines": _machines(out / chosen[0]) if chosen else [],
     }
     (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
+
+
+def _trained_mazes(results: Sequence[Any]) -> list[str]:
+    """The mazes the rows' agents trained on, in order of first appearance."""
+    return list(dict.fromkeys(m for r in results for m in r.agents["maze"]))
 
 
 def _machines(folder: Path) -> list[str]:
@@ -454,7 +459,10 @@ def readme_block(stems: Sequence[str | Path]) -> str:
         measured = read_ablation(stem)
         claims = measured.claims
         about = measured.about
-        mazes = ", ".join(about.get("scale", {}).get("mazes", []))
+        if "maze" in measured.agents:  # the mazes the agents trained on (the scale's list is experiment 1's)
+            mazes = ", ".join(dict.fromkeys(measured.agents["maze"]))
+        else:
+            mazes = ", ".join(about.get("scale", {}).get("mazes", []))
         own = ABLATIONS.get(about.get("ablation"))
         groups = _GROUP_ORDER.get(own.experiment if own else 0, "ours")
         parts.append(
