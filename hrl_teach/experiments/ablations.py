@@ -292,10 +292,11 @@ def run_ablation(
     table = pd.DataFrame(lines)
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "ablation.csv", index=False)
-    tables = [result.paper_table.assign(row=row) for row, result in zip(chosen, results, strict=True)]
-    pd.concat(tables, ignore_index=True)[["row", *tables[0].columns[:-1]]].to_csv(out / "tables.csv", index=False)
-    agents = [result.agents.assign(row=row) for row, result in zip(chosen, results, strict=True)]
-    pd.concat(agents, ignore_index=True)[["row", *agents[0].columns[:-1]]].to_csv(out / "agents.csv", index=False)
+    for name in ("paper_table", "agents"):  # every row's table, stacked under a leading "row" column
+        frames = [getattr(result, name).assign(row=row) for row, result in zip(chosen, results, strict=True)]
+        stacked = pd.concat(frames, ignore_index=True)
+        file = "tables.csv" if name == "paper_table" else "agents.csv"
+        stacked[["row", *frames[0].columns[:-1]]].to_csv(out / file, index=False)
     (out / "ablation.md").write_text(ablation_markdown(table), encoding="utf-8")
     about = {
         "ablation": ablation.name,
@@ -459,10 +460,7 @@ def readme_block(stems: Sequence[str | Path]) -> str:
         measured = read_ablation(stem)
         claims = measured.claims
         about = measured.about
-        if "maze" in measured.agents:  # the mazes the agents trained on (the scale's list is experiment 1's)
-            mazes = ", ".join(dict.fromkeys(measured.agents["maze"]))
-        else:
-            mazes = ", ".join(about.get("scale", {}).get("mazes", []))
+        mazes = ", ".join(about.get("scale", {}).get("mazes", []))  # where the agents trained (run_ablation)
         own = ABLATIONS.get(about.get("ablation"))
         groups = _GROUP_ORDER.get(own.experiment if own else 0, "ours")
         parts.append(
