@@ -249,3 +249,7 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
         measured.claim("fairis", "shortest path (steps)")
     with pytest.raises(UserError, match="cannot read the ablation"):
         read_ablation(tmp_path / "missing")
+    (committed / "y.csv").write_text("a,b\n1,2\n")
+    (committed / "y.json").write_text("{}")
+    with pytest.raises(UserError, match="is not an ablation table"):
+        read_ablation(committed / "y")

@@ -421,6 +421,9 @@ def read_ablation(stem: str | Path) -> MeasuredAblation:
         about = json.loads(stem.with_name(stem.name + ".json").read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise UserError(f"cannot read the ablation {stem}: {exc}; copy it from its results folder first") from None
+    missing = [c for c in ("row", "claim", "metric", "ours", "p_value", "verdict") if c not in claims]
+    if missing:
+        raise UserError(f"{stem}.csv is not an ablation table (no {', '.join(missing)}); copy ablation.csv there")
     pairs = claims["ours"].astype(str).str.replace(",", "").str.split(" / ", expand=True)
     if pairs.shape[1] == 2:
         claims["first"] = pd.to_numeric(pairs[0], errors="coerce")
