@@ -546,10 +546,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     from hrl_teach.paths import default_figures_dir
 
     numbers = sorted(EXPERIMENTS) if args.which == "all" else [int(args.which)]
-    if args.xis is not None and 4 not in numbers:
-        print(f"error: --xis chooses experiment 4's ξ; experiment {args.which} has none (drop --xis)", file=sys.stderr)
-        return 2
     try:
+        if args.xis is not None and 4 not in numbers:
+            raise ValueError(f"--xis chooses experiment 4's ξ; experiment {args.which} has none (drop --xis)")
         scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)
     except (TypeError, ValueError) as exc:
@@ -630,7 +629,8 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
             ablation = replace(ablation, mazes=tuple(args.mazes))
         if args.xis is not None and ablation.experiment != 4:
             raise ValueError(
-                f"--xis is for experiment 4's ablation; {ablation.name} runs experiment {ablation.experiment}"
+                f"--xis chooses experiment 4's ξ; ablation {ablation.name} runs experiment {ablation.experiment} "
+                "(drop --xis)"
             )
         scale = _scale_from_args(args)
         spec = EngineSpec(args.engine, args.workers, args.address)

@@ -186,7 +186,7 @@ def test_xis_choose_experiment_4s_sweep_and_are_refused_elsewhere(capsys):
     assert main(["ablation", "exp4-option-length", "--xis", "0", "0.01", "0.01", "--dry-run"]) == 2
     assert "--xis lists 0.01 more than once" in capsys.readouterr().err
     assert main(["ablation", "exp2", "--xis", "0.1", "--dry-run"]) == 2
-    assert "--xis is for experiment 4's ablation" in capsys.readouterr().err
+    assert "--xis chooses experiment 4's ξ; ablation exp2 runs experiment 2 (drop --xis)" in capsys.readouterr().err
     assert main(["experiment", "2", "--xis", "0.1"]) == 2
     assert "experiment 2 has none (drop --xis)" in capsys.readouterr().err
     with pytest.raises(SystemExit):
