@@ -116,6 +116,34 @@ def test_experiments_trained_together_train_a_shared_condition_once_with_the_sam
         engine.train_condition_sets([([_tiny("x"), _tiny("x")], tmp_path / "c")], progress=False, engine=spec)
 
 
+def test_a_condition_whose_agents_begin_a_longer_one_is_read_from_the_longer_run(tmp_path):
+    spec = engine.EngineSpec(workers=1)
+    (short, long), (first_of_two,) = engine.train_condition_sets(
+        [
+            ([_tiny("two"), _tiny("three", seeds=(0, 1, 2))], tmp_path / "a"),
+            ([_tiny("one", seeds=(0,))], tmp_path / "b"),
+        ],
+        progress=False,
+        engine=spec,
+    )
+    assert json.loads((tmp_path / "a" / "two" / "same_as.json").read_text()) == {"trained_in": "../three", "agents": 2}
+    assert json.loads((tmp_path / "b" / "one" / "same_as.json").read_text()) == {
+        "trained_in": "../../a/three",
+        "agents": 1,
+    }
+    assert not (tmp_path / "a" / "two" / "job.json").exists() and (tmp_path / "a" / "three" / "job.json").exists()
+    alone = engine.train_conditions([_tiny("two")], tmp_path / "alone", progress=False, engine=spec)[0]
+    pd.testing.assert_frame_equal(short.agents, alone.agents)
+    pd.testing.assert_frame_equal(short.episodes, alone.episodes)
+    assert long.agents["seed"].tolist() == [0, 1, 2] and first_of_two.agents["seed"].tolist() == [0]
+    pd.testing.assert_frame_equal(first_of_two.episodes, alone.episodes[alone.episodes["agent"] == 0])
+    # seeds 1, 2 do not begin seeds 0, 1, 2: trained on their own
+    (_, other) = engine.train_conditions(
+        [_tiny("three", seeds=(0, 1, 2)), _tiny("later", seeds=(1, 2))], tmp_path / "c", progress=False, engine=spec
+    )
+    assert (tmp_path / "c" / "later" / "job.json").exists() and other.agents["seed"].tolist() == [1, 2]
+
+
 def _reproduction(claims: list[tuple[str, Verdict]]) -> Reproduction:
     rows = [{"claim": c, "verdict": v, "reason": v.label, "paper": "1 / 2", "ours": "3 / 4"} for c, v in claims]
     return Reproduction("x", pd.DataFrame(rows), {})

@@ -589,11 +589,36 @@ def train_conditions(
     return results
 
 
-def _job_key(condition: Any) -> str:
-    """What a condition trains (its agents' kind and configs): two conditions with one key give the same bytes."""
+def _agent_keys(condition: Any) -> tuple[str, ...]:
+    """What each agent of a condition trains (its kind and config), one key per agent, in order."""
     from hrl_teach.experiments.runner import _job_description, _kind_of
 
-    return json.dumps(_job_description(_kind_of(condition.configs), condition.configs), sort_keys=True)
+    job = _job_description(_kind_of(condition.configs), condition.configs)
+    return tuple(json.dumps({"kind": job["kind"], "config": c}, sort_keys=True) for c in job["configs"])
+
+
+def _trained_by(keys: Sequence[tuple[str, ...]]) -> list[int]:
+    """For each condition, the one whose run serves it: the longest whose agents begin with all of its own
+    (the earliest of equals). Agents are batch invariant, so seeds 0–4 of a 20-seed run are the 5-seed run."""
+    source = []
+    for mine in keys:
+        holders = [j for j, theirs in enumerate(keys) if theirs[: len(mine)] == mine]
+        source.append(max(holders, key=lambda j: (len(keys[j]), -j)))
+    return source
+
+
+def _first_agents(result: ConditionResult, n: int) -> ConditionResult:
+    """The first ``n`` agents of a condition's result (the frames of a run of those agents alone)."""
+    if len(result.agents) == n:
+        return result
+    agents, episodes = result.agents, result.episodes
+    if "agent" in agents.columns:
+        agents = agents[agents["agent"] < n].reset_index(drop=True)
+    else:
+        agents = agents.iloc[:n].reset_index(drop=True)
+    if "agent" in episodes.columns:
+        episodes = episodes[episodes["agent"] < n].reset_index(drop=True)
+    return ConditionResult(agents, episodes)
 
 
 def train_condition_sets(
@@ -610,8 +635,10 @@ def train_condition_sets(
     would leave cores idle at each one's tail). A condition whose agents are the same configs as an
     earlier one's (experiment 1's Option-Critic on four rooms is experiment 2's ``learned`` and
     experiment 3's ``model_set``) is trained once, in the first one's folder, and its results are
-    used for both: agents are deterministic, so training it again would give the same bytes. The
-    later folder gets ``same_as.json`` naming the folder that holds the run.
+    used for both: agents are deterministic, so training it again would give the same bytes. So is a
+    condition whose agents are the first of another's (experiment 2's 5 runs beside its 20): its
+    result is the first agents of the longer run. The folder not trained in gets ``same_as.json``
+    naming the folder that holds the run (and ``agents``: how many of its agents are this one's).
     """
     placed: list[tuple[Any, Path]] = []
     for conditions, out_dir in sets:
@@ -621,8 +648,8 @@ def train_condition_sets(
         out_dir = store.check_writable(out_dir)
         store.record_environment(out_dir)
         placed.extend((c, out_dir / c.name) for c in conditions)
-    first_of: dict[str, int] = {}
-    source = [first_of.setdefault(_job_key(c), i) for i, (c, _) in enumerate(placed)]
+    keys = [_agent_keys(c) for c, _ in placed]
+    source = _trained_by(keys)
     unique = [i for i, s in enumerate(source) if s == i]
     engine = engine or current_engine()
     executor: Any = _Dask(engine.address, engine.n_workers) if engine.kind == "dask" else None
@@ -653,10 +680,12 @@ def train_condition_sets(
         if s != i:
             folder = placed[i][1]
             folder.mkdir(parents=True, exist_ok=True)
-            text = json.dumps({"trained_in": os.path.relpath(placed[s][1], folder)}, indent=1)
-            store.atomic_write_text(folder / SAME_AS_FILE, text)
+            same: dict[str, Any] = {"trained_in": os.path.relpath(placed[s][1], folder)}
+            if len(keys[i]) < len(keys[s]):
+                same["agents"] = len(keys[i])
+            store.atomic_write_text(folder / SAME_AS_FILE, json.dumps(same, indent=1))
     out, k = [], 0
     for conditions, _ in sets:
-        out.append([merged[source[k + j]] for j in range(len(conditions))])
+        out.append([_first_agents(merged[source[k + j]], len(keys[k + j])) for j in range(len(conditions))])
         k += len(conditions)
     return out
