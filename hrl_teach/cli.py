@@ -633,6 +633,8 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
                 "(drop --xis)"
             )
         scale = _scale_from_args(args)
+        if args.xis is not None:  # the ablation's own ξ would replace the scale's
+            ablation = replace(ablation, xis=scale.xis)
         spec = EngineSpec(args.engine, args.workers, args.address)
         rows = ablation_rows(ablation, scale)
         chosen = args.rows or list(rows)
@@ -640,6 +642,11 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.dry_run:
+        first = rows[chosen[0]] if chosen and chosen[0] in rows else next(iter(rows.values()))
+        where = f"ξ {', '.join(f'{x:g}' for x in first.xis)}" if ablation.experiment == 4 else ""
+        if ablation.experiment == 1:
+            where = f"mazes {', '.join(first.mazes)}"
+        print(f"  {len(first.seeds)} seeds, cap {first.step_cap:,} steps{'; ' + where if where else ''}")
         for row in rows:
             mark = "run" if row in chosen else "skip"
             print(f"  [{mark}] {row:<24} {row_words(row)}")

@@ -211,6 +211,12 @@ def test_xis_choose_experiment_4s_sweep_and_are_refused_elsewhere(capsys):
     args = argparse.Namespace(fast=False, seeds=None, runs=3, step_cap=250_000, xis=[0.0, 0.01, 0.1])
     scale = _scale_from_args(args)
     assert scale.xis == (0.0, 0.01, 0.1) and scale.seeds == (0, 1, 2) and scale.name == "paper-3runs-custom"
+    assert main(["ablation", "exp4-option-length", "--runs", "3", "--xis", "0", "0.1", "--dry-run"]) == 0
+    assert "3 seeds, cap 500,000 steps; ξ 0, 0.1\n" in capsys.readouterr().out  # not the ablation's own ξ
+    assert main(["ablation", "exp4-option-length", "--dry-run"]) == 0
+    assert "; ξ 0, 0.01, 0.05, 0.1\n" in capsys.readouterr().out
+    assert main(["ablation", "exp1-four-rooms", "--mazes", "one_room_large_obstacle", "--dry-run"]) == 0
+    assert "; mazes one_room_large_obstacle\n" in capsys.readouterr().out
     assert main(["ablation", "exp4-option-length", "--xis", "0", "0.01", "0.01", "--dry-run"]) == 2
     assert "--xis lists 0.01 more than once" in capsys.readouterr().err
     assert main(["ablation", "exp2", "--xis", "0.1", "--dry-run"]) == 2
