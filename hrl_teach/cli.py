@@ -582,6 +582,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         _print_experiment(number, result)
         done.append((number, result))
 
+    started = time.monotonic()
     with (
         pd.option_context("display.width", 160, "display.max_columns", 20, "display.float_format", _readable_number),
         using_engine(spec),
@@ -593,6 +594,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             return 2
     if len(done) > 1:
         _print_summary(done)
+    _print_time(time.monotonic() - started, [job.out_dir for job in jobs], spec.n_workers)
     return 0
 
 
@@ -657,6 +659,7 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     out = ablation_folder(ablation, scale, args.out)
     print(f"Ablation {ablation.name} (experiment {ablation.experiment}): {ablation.question}")
     print(f"  rows: {', '.join(chosen)}; {len(scale.seeds)} seeds, cap {scale.step_cap:,} steps", flush=True)
+    started = time.monotonic()
     with pd.option_context("display.width", 160), using_engine(spec):
         try:
             result = run_ablation(ablation, scale, out, rows=chosen, progress=not args.quiet)
@@ -666,7 +669,20 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     print()
     print(result.markdown())
     print(f"(ablation.csv and ablation.md in {result.out_dir})")
+    _print_time(time.monotonic() - started, [out / row for row in chosen], spec.n_workers)
     return 0
+
+
+def _print_time(wall: float, folders: list[Path], workers: int) -> None:
+    """This command's wall time, and the training time its folders record over every run that trained them."""
+    from hrl_teach.experiments.engine import training_seconds
+
+    trained = sum(training_seconds(folder) for folder in folders)
+    print(
+        f"Wall time of this command: {wall / 60:.1f} min on {workers} worker{'s' * (workers != 1)}; the tasks' "
+        f"training time over every run of these folders: {trained / 60:.1f} task-minutes",
+        flush=True,
+    )
 
 
 def _cmd_homework(args: argparse.Namespace) -> int:

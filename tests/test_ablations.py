@@ -137,6 +137,15 @@ def test_a_condition_whose_agents_begin_a_longer_one_is_read_from_the_longer_run
     pd.testing.assert_frame_equal(short.episodes, alone.episodes)
     assert long.agents["seed"].tolist() == [0, 1, 2] and first_of_two.agents["seed"].tolist() == [0]
     pd.testing.assert_frame_equal(first_of_two.episodes, alone.episodes[alone.episodes["agent"] == 0])
+    trained = engine.training_seconds(tmp_path / "a")
+    assert trained > 0 and engine.training_seconds(tmp_path / "b") == 0  # b's one condition was a's run
+    pool = [([_tiny("two"), _tiny("three", seeds=(0, 1, 2))], tmp_path / "a")]
+    ((again, _),) = engine.train_condition_sets(pool, progress=False, engine=spec)
+    assert engine.training_seconds(tmp_path / "a") == trained  # read back: no training time added
+    pd.testing.assert_frame_equal(again.episodes, short.episodes)
+    (alone_now,) = engine.train_condition_sets([([_tiny("two")], tmp_path / "a")], progress=False, engine=spec)[0]
+    assert not (tmp_path / "a" / "two" / "same_as.json").exists()  # trained in its own folder now: no stale pointer
+    pd.testing.assert_frame_equal(alone_now.episodes, short.episodes)
     # seeds 1, 2 do not begin seeds 0, 1, 2: trained on their own
     (_, other) = engine.train_conditions(
         [_tiny("three", seeds=(0, 1, 2)), _tiny("later", seeds=(1, 2))], tmp_path / "c", progress=False, engine=spec

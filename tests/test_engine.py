@@ -219,6 +219,22 @@ def test_episodes_reach_the_csv_as_training_goes_and_one_bar_counts_every_task(t
     assert bar._done() == 300  # 100 lockstep steps of 3 agents
     store.atomic_write_text(tasks[0].folder / engine.PROGRESS_FILE, json.dumps({"steps": 450, "finished": True}))
     assert bar._done() == 1800  # a finished task counts its whole share (agents that stopped early)
+    assert engine.training_seconds(tmp_path / "exp") == 0  # a progress.json written before seconds were recorded
+
+
+def test_training_time_is_recorded_per_task_and_summed_over_resumes(tmp_path):
+    (task,) = engine.plan_tasks(CONDITIONS[:1], tmp_path, workers=1, checkpoint_every=EVERY)
+    task.folder.mkdir(parents=True)
+    earlier = {"steps": 0, "finished": False, "seconds": 100.0}  # an earlier run, killed before its first checkpoint
+    store.atomic_write_text(task.folder / engine.PROGRESS_FILE, json.dumps(earlier))
+    started = time.monotonic()
+    engine.run_task(task)
+    took = time.monotonic() - started
+    saved = json.loads((task.folder / engine.PROGRESS_FILE).read_text())
+    assert saved["finished"] and 100.0 < saved["seconds"] <= 100.0 + took
+    assert engine.training_seconds(tmp_path) == saved["seconds"]
+    engine.run_task(task)  # read back: nothing trained, nothing added
+    assert json.loads((task.folder / engine.PROGRESS_FILE).read_text())["seconds"] == saved["seconds"]
 
 
 # --- a store that survives -------------------------------------------------------------------------------------

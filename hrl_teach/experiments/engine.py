@@ -61,6 +61,7 @@ __all__ = [
     "task_cost",
     "train_condition_sets",
     "train_conditions",
+    "training_seconds",
     "using_engine",
 ]
 
@@ -304,9 +305,25 @@ def plan_folder_tasks(
 # --- one task, in whichever process runs it ------------------------------------------------------------
 
 
-def _write_progress(folder: Path, steps: int, finished: bool) -> None:
+def _write_progress(folder: Path, steps: int, finished: bool, seconds: float) -> None:
+    record = {"steps": int(steps), "finished": bool(finished), "seconds": round(float(seconds), 3)}
     with contextlib.suppress(OSError):
-        store.atomic_write_text(folder / PROGRESS_FILE, json.dumps({"steps": int(steps), "finished": bool(finished)}))
+        store.atomic_write_text(folder / PROGRESS_FILE, json.dumps(record))
+
+
+def _seconds_so_far(folder: Path) -> float:
+    """The wall seconds a task's earlier runs trained (its ``progress.json``; 0 for a new task or an old file)."""
+    try:
+        seconds = json.loads((folder / PROGRESS_FILE).read_text(encoding="utf-8")).get("seconds", 0.0)
+    except (OSError, ValueError, AttributeError):
+        return 0.0
+    return float(seconds) if isinstance(seconds, (int, float)) and seconds >= 0 else 0.0
+
+
+def training_seconds(folder: str | Path) -> float:
+    """Wall seconds spent training the tasks under ``folder``, summed over tasks and over every resume: what
+    each task's ``progress.json`` records (a task read back, or trained before it was recorded, adds 0)."""
+    return sum(_seconds_so_far(p.parent) for p in Path(folder).rglob(PROGRESS_FILE))
 
 
 def _finished_before(task: Task) -> bool:
@@ -321,14 +338,20 @@ def run_task(task: Task) -> TaskResult:
     """Train (or resume, or read back) one task's folder; its ``progress.json`` follows the training."""
     from hrl_teach.experiments.runner import train_resumable
 
+    before, start = _seconds_so_far(task.folder), time.monotonic()
+
+    def seconds() -> float:
+        return before + time.monotonic() - start
+
     out = train_resumable(
         list(task.configs),
         task.folder,
         checkpoint_every=task.checkpoint_every or checkpoint_cadence(task.configs),
         progress=False,
-        on_progress=lambda steps, finished: _write_progress(task.folder, steps, finished),
+        on_progress=lambda steps, finished: _write_progress(task.folder, steps, finished, seconds()),
     )
-    _write_progress(task.folder, out.steps, out.finished)
+    trained = out.resumed_from_step != out.steps  # a run read back adds no training time
+    _write_progress(task.folder, out.steps, out.finished, seconds() if trained else before)
     return TaskResult(task, out.agents, out.episodes, out.steps, out.finished)
 
 
@@ -677,7 +700,10 @@ def train_condition_sets(
         mine = [results[k] for k in range(len(tasks)) if owner[k] == i]
         merged[i] = _merge_condition(mine, placed[i][1])
     for i, s in enumerate(source):
-        if s != i:
+        if s == i:  # trained here: a same_as.json of an earlier pool no longer says where its run is
+            with contextlib.suppress(FileNotFoundError):
+                (placed[i][1] / SAME_AS_FILE).unlink()
+        else:
             folder = placed[i][1]
             folder.mkdir(parents=True, exist_ok=True)
             same: dict[str, Any] = {"trained_in": os.path.relpath(placed[s][1], folder)}
