@@ -675,12 +675,14 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
 
 def _print_time(wall: float, folders: list[Path], workers: int) -> None:
     """This command's wall time, and the training time its folders record over every run that trained them."""
-    from hrl_teach.experiments.engine import training_seconds
+    from hrl_teach.experiments.engine import training_seconds, untimed_tasks
 
     trained = sum(training_seconds(folder) for folder in folders)
+    untimed = sum(untimed_tasks(folder) for folder in folders)
+    unknown = f" (and {untimed} task{'s' * (untimed != 1)} trained before times were recorded)" if untimed else ""
     print(
         f"Wall time of this command: {wall / 60:.1f} min on {workers} worker{'s' * (workers != 1)}; the tasks' "
-        f"training time over every run of these folders: {trained / 60:.1f} task-minutes",
+        f"training time over every run of these folders: {trained / 60:.1f} task-minutes{unknown}",
         flush=True,
     )
 

@@ -3,6 +3,7 @@ experiments trained as one pool (a shared condition once), and the one-screen su
 
 from __future__ import annotations
 
+import datetime
 import json
 import re
 from dataclasses import fields, replace
@@ -279,6 +280,11 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
     assert len(measured.agents) == 8 and set(measured.agents.seed) == {0, 1}  # 2 rows × 2 variants × 2 seeds
     assert measured.about["scale"]["mazes"] == ["one_room_large_obstacle"]  # where the agents trained
     assert "seeds 0–1 (2), cap 4,000 steps" in measured.provenance()
+    today = datetime.datetime.now(datetime.timezone.utc).date().isoformat()
+    assert measured.about["trained"] == {"default": today, "oc_counting": today}
+    assert measured.provenance().startswith(f"measured {today} on ")
+    measured.about["trained"] = {"default": "2026-12-20", "oc_counting": today}  # rows trained on two days
+    assert measured.provenance().startswith(f"rows trained 2026-12-20 (default), {today} (oc_counting) on ")
     path = measured.claim("default", "shortest path (steps)")
     assert path["first"] > 0 and path["second"] > 0  # "learned / every-step" split into the two means
     paths = measured.tables.pivot(index="variant", columns="row", values="shortest path (ours)")

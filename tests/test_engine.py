@@ -220,6 +220,7 @@ def test_episodes_reach_the_csv_as_training_goes_and_one_bar_counts_every_task(t
     store.atomic_write_text(tasks[0].folder / engine.PROGRESS_FILE, json.dumps({"steps": 450, "finished": True}))
     assert bar._done() == 1800  # a finished task counts its whole share (agents that stopped early)
     assert engine.training_seconds(tmp_path / "exp") == 0  # a progress.json written before seconds were recorded
+    assert engine.untimed_tasks(tmp_path / "exp") == 1
 
 
 def test_training_time_is_recorded_per_task_and_summed_over_resumes(tmp_path):
@@ -232,9 +233,13 @@ def test_training_time_is_recorded_per_task_and_summed_over_resumes(tmp_path):
     took = time.monotonic() - started
     saved = json.loads((task.folder / engine.PROGRESS_FILE).read_text())
     assert saved["finished"] and 100.0 < saved["seconds"] <= 100.0 + took
-    assert engine.training_seconds(tmp_path) == saved["seconds"]
+    assert engine.training_seconds(tmp_path) == saved["seconds"] and engine.untimed_tasks(tmp_path) == 0
     engine.run_task(task)  # read back: nothing trained, nothing added
     assert json.loads((task.folder / engine.PROGRESS_FILE).read_text())["seconds"] == saved["seconds"]
+    store.atomic_write_text(task.folder / engine.PROGRESS_FILE, json.dumps({"steps": saved["steps"], "finished": True}))
+    engine.run_task(task)  # a task finished before times were recorded, read back: its time stays unknown
+    assert "seconds" not in json.loads((task.folder / engine.PROGRESS_FILE).read_text())
+    assert engine.untimed_tasks(tmp_path) == 1
 
 
 # --- a store that survives -------------------------------------------------------------------------------------

@@ -19,6 +19,7 @@ rows (Option-Critic under a PPO-only switch) are trained once. ``hrl-teach ablat
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import json
 from collections.abc import Sequence
@@ -30,6 +31,7 @@ import pandas as pd
 
 from hrl_teach.errors import UserError
 from hrl_teach.experiments.base import ExperimentJob, Scale, run_experiments
+from hrl_teach.experiments.engine import SAME_AS_FILE
 from hrl_teach.experiments.presets import FAIRIS_PPO_CAP_FACTOR, SWITCH_TARGETS, preset_switches
 from hrl_teach.paths import results_root
 
@@ -304,10 +306,25 @@ def run_ablation(
         "rows": chosen,
         "written": datetime.date.today().isoformat(),
         "scale": {"seeds": list(base.seeds), "step_cap": base.step_cap, "mazes": _trained_mazes(results)},
+        "trained": {row: _last_trained(out / row) for row in chosen},
         "machines": _machines(out / chosen[0]) if chosen else [],
     }
     (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
+
+
+def _last_trained(folder: Path) -> str | None:
+    """The UTC date of the last training step of a row: its newest checkpoint, following ``same_as.json`` to the
+    folder a shared condition trained in (a run read back rewrites its results, never its checkpoint)."""
+    stamps = []
+    for condition in (p for p in folder.iterdir() if p.is_dir()) if folder.is_dir() else ():
+        same = condition / SAME_AS_FILE
+        with contextlib.suppress(OSError, ValueError, TypeError, KeyError):
+            condition = (condition / json.loads(same.read_text(encoding="utf-8"))["trained_in"]).resolve()
+        stamps += [p.stat().st_mtime for p in condition.rglob("checkpoint.pt")]
+    if not stamps:
+        return None
+    return datetime.datetime.fromtimestamp(max(stamps), tz=datetime.timezone.utc).date().isoformat()
 
 
 def _trained_mazes(results: Sequence[Any]) -> list[str]:
@@ -405,7 +422,16 @@ class MeasuredAblation:
             others = ", ".join(f"{row}: {n}" for row, n in per_row.items() if n != len(seeds))
             which += f" ({others} seeds from 0)"
         machines = "; ".join(self.about.get("machines", [])) or "?"
-        return f"measured {self.about.get('written')} on {machines}; {which}, cap {scale.get('step_cap', 0):,} steps"
+        return f"{self._when()} on {machines}; {which}, cap {scale.get('step_cap', 0):,} steps"
+
+    def _when(self) -> str:
+        """``measured <date>``, or per date the rows trained then when they trained on several days."""
+        trained = {row: day for row, day in self.about.get("trained", {}).items() if day}
+        days = sorted(set(trained.values()))
+        if len(days) < 2:
+            return f"measured {days[0] if days else self.about.get('written')}"
+        parts = [f"{day} ({', '.join(row for row, d in trained.items() if d == day)})" for day in days]
+        return "rows trained " + ", ".join(parts)
 
 
 def read_ablation(stem: str | Path) -> MeasuredAblation:

@@ -62,6 +62,7 @@ __all__ = [
     "train_condition_sets",
     "train_conditions",
     "training_seconds",
+    "untimed_tasks",
     "using_engine",
 ]
 
@@ -305,8 +306,10 @@ def plan_folder_tasks(
 # --- one task, in whichever process runs it ------------------------------------------------------------
 
 
-def _write_progress(folder: Path, steps: int, finished: bool, seconds: float) -> None:
-    record = {"steps": int(steps), "finished": bool(finished), "seconds": round(float(seconds), 3)}
+def _write_progress(folder: Path, steps: int, finished: bool, seconds: float | None) -> None:
+    record: dict[str, Any] = {"steps": int(steps), "finished": bool(finished)}
+    if seconds is not None:  # None: a task trained before times were recorded, read back (its time stays unknown)
+        record["seconds"] = round(float(seconds), 3)
     with contextlib.suppress(OSError):
         store.atomic_write_text(folder / PROGRESS_FILE, json.dumps(record))
 
@@ -318,6 +321,16 @@ def _seconds_so_far(folder: Path) -> float:
     except (OSError, ValueError, AttributeError):
         return 0.0
     return float(seconds) if isinstance(seconds, (int, float)) and seconds >= 0 else 0.0
+
+
+def untimed_tasks(folder: str | Path) -> int:
+    """How many tasks under ``folder`` have a ``progress.json`` without training seconds (written before they were
+    recorded, so :func:`training_seconds` counts them as 0)."""
+    count = 0
+    for path in Path(folder).rglob(PROGRESS_FILE):
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            count += "seconds" not in json.loads(path.read_text(encoding="utf-8"))
+    return count
 
 
 def training_seconds(folder: str | Path) -> float:
@@ -339,9 +352,10 @@ def run_task(task: Task) -> TaskResult:
     from hrl_teach.experiments.runner import train_resumable
 
     before, start = _seconds_so_far(task.folder), time.monotonic()
+    untimed = (task.folder / PROGRESS_FILE).exists() and untimed_tasks(task.folder) > 0  # predates times
 
-    def seconds() -> float:
-        return before + time.monotonic() - start
+    def seconds() -> float | None:  # unknown stays unknown: part of the time would pass for all of it
+        return None if untimed else before + time.monotonic() - start
 
     out = train_resumable(
         list(task.configs),
@@ -351,7 +365,7 @@ def run_task(task: Task) -> TaskResult:
         on_progress=lambda steps, finished: _write_progress(task.folder, steps, finished, seconds()),
     )
     trained = out.resumed_from_step != out.steps  # a run read back adds no training time
-    _write_progress(task.folder, out.steps, out.finished, seconds() if trained else before)
+    _write_progress(task.folder, out.steps, out.finished, seconds() if trained or untimed else before)
     return TaskResult(task, out.agents, out.episodes, out.steps, out.finished)
 
 
