@@ -502,7 +502,11 @@ def readme_block(stems: Sequence[str | Path]) -> str:
         )
         parts.append(f"| row | {header} |")
         parts.append("|---|" + "---|" * len(order))
-        papers = " | ".join(f"{paper.loc[c, 'paper'] or '—'} (p {_p(paper.loc[c, 'paper_p'])})" for c in order)
+        papers = " | ".join(
+            f"{paper.loc[c, 'paper'] if pd.notna(paper.loc[c, 'paper']) and paper.loc[c, 'paper'] else '—'} "
+            f"(p {_p(paper.loc[c, 'paper_p'])})"
+            for c in order
+        )
         parts.append(f"| the paper | {papers} |")
         for row in dict.fromkeys(claims["row"]):
             cells = []
