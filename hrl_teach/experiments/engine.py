@@ -314,29 +314,31 @@ def _write_progress(folder: Path, steps: int, finished: bool, seconds: float | N
         store.atomic_write_text(folder / PROGRESS_FILE, json.dumps(record))
 
 
-def _seconds_so_far(folder: Path) -> float:
-    """The wall seconds a task's earlier runs trained (its ``progress.json``; 0 for a new task or an old file)."""
+def _recorded_seconds(folder: Path) -> float | None:
+    """The wall seconds a task's earlier runs trained, from its ``progress.json``: 0 for a new task (or an unreadable
+    file), None for a file written before times were recorded (unknown)."""
     try:
-        seconds = json.loads((folder / PROGRESS_FILE).read_text(encoding="utf-8")).get("seconds", 0.0)
-    except (OSError, ValueError, AttributeError):
+        saved = json.loads((folder / PROGRESS_FILE).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
         return 0.0
+    if not isinstance(saved, dict):
+        return 0.0
+    if "seconds" not in saved:
+        return None
+    seconds = saved["seconds"]
     return float(seconds) if isinstance(seconds, (int, float)) and seconds >= 0 else 0.0
 
 
 def untimed_tasks(folder: str | Path) -> int:
     """How many tasks under ``folder`` have a ``progress.json`` without training seconds (written before they were
     recorded, so :func:`training_seconds` counts them as 0)."""
-    count = 0
-    for path in Path(folder).rglob(PROGRESS_FILE):
-        with contextlib.suppress(OSError, ValueError, AttributeError):
-            count += "seconds" not in json.loads(path.read_text(encoding="utf-8"))
-    return count
+    return sum(_recorded_seconds(p.parent) is None for p in Path(folder).rglob(PROGRESS_FILE))
 
 
 def training_seconds(folder: str | Path) -> float:
     """Wall seconds spent training the tasks under ``folder``, summed over tasks and over every resume: what
     each task's ``progress.json`` records (a task read back, or trained before it was recorded, adds 0)."""
-    return sum(_seconds_so_far(p.parent) for p in Path(folder).rglob(PROGRESS_FILE))
+    return sum(_recorded_seconds(p.parent) or 0.0 for p in Path(folder).rglob(PROGRESS_FILE))
 
 
 def _finished_before(task: Task) -> bool:
@@ -351,11 +353,10 @@ def run_task(task: Task) -> TaskResult:
     """Train (or resume, or read back) one task's folder; its ``progress.json`` follows the training."""
     from hrl_teach.experiments.runner import train_resumable
 
-    before, start = _seconds_so_far(task.folder), time.monotonic()
-    untimed = (task.folder / PROGRESS_FILE).exists() and untimed_tasks(task.folder) > 0  # predates times
+    before, start = _recorded_seconds(task.folder), time.monotonic()  # None: trained before times were recorded
 
     def seconds() -> float | None:  # unknown stays unknown: part of the time would pass for all of it
-        return None if untimed else before + time.monotonic() - start
+        return None if before is None else before + time.monotonic() - start
 
     out = train_resumable(
         list(task.configs),
@@ -365,7 +366,7 @@ def run_task(task: Task) -> TaskResult:
         on_progress=lambda steps, finished: _write_progress(task.folder, steps, finished, seconds()),
     )
     trained = out.resumed_from_step != out.steps  # a run read back adds no training time
-    _write_progress(task.folder, out.steps, out.finished, seconds() if trained or untimed else before)
+    _write_progress(task.folder, out.steps, out.finished, seconds() if trained else before)
     return TaskResult(task, out.agents, out.episodes, out.steps, out.finished)
 
 
