@@ -554,6 +554,9 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     except (TypeError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if args.dry_run:
+        _print_plan(numbers, scale, args.out)
+        return 0
     import torch
 
     torch.set_num_threads(args.threads)
@@ -673,6 +676,41 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _print_plan(numbers: list[int], scale: Any, out: str | None) -> None:
+    """What ``experiment`` would train (``--dry-run``): each condition, its agents and state, and the totals."""
+    from hrl_teach.experiments.base import default_results_dir
+    from hrl_teach.experiments.engine import describe_condition_sets
+    from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+
+    modules = [get_experiment(n) for n in numbers]
+    sets = [(scale.configure(m.conditions(scale)), default_results_dir(m.NAME, scale, out)) for m in modules]
+    names = {"option_critic": "Option-Critic", "ppo": "PPO"}
+    to_train: dict[str, int] = {}
+    conditions = agents = 0
+    for number, (_, folder), rows in zip(numbers, sets, describe_condition_sets(sets), strict=True):
+        print(f"Experiment {number}: {EXPERIMENTS[number][1]} ({scale.tag}) → {folder}")
+        for row in rows:
+            if "served_by" in row:
+                state = f"trained once, in {Path(row['served_by']).parent.name}/{Path(row['served_by']).name}"
+            elif row["state"] == "started":
+                state = f"started ({row['trained'] / row['step_cap']:.0%} of the cap)" if row["step_cap"] else "started"
+            else:
+                state = row["state"]
+            print(f"  {row['condition']:<34} {row['agents']:>3} {names[row['kind']]:<13} {state}")
+            if "served_by" not in row and row["state"] != "finished":
+                conditions, agents = conditions + 1, agents + row["agents"]
+                steps = row["agents"] * (row["step_cap"] or 0) * (1 - min(1.0, row["trained"] / (row["step_cap"] or 1)))
+                to_train[row["kind"]] = to_train.get(row["kind"], 0) + int(steps)
+    if not conditions:
+        print("Nothing to train: every condition is finished (the command reads them back).")
+        return
+    parts = ", ".join(f"{names[k]} {v / 1e6:.1f}M" for k, v in to_train.items())
+    print(
+        f"To train: {conditions} condition{'s' * (conditions != 1)}, {agents} agents, at most "
+        f"{sum(to_train.values()) / 1e6:.1f}M agent-steps ({parts}); an agent stops early once it converges."
+    )
+
+
 def _print_time(wall: float, folders: list[Path], workers: int) -> None:
     """This command's wall time, and the training time its folders record over every run that trained them."""
     from hrl_teach.experiments.engine import training_seconds, untimed_tasks
@@ -770,6 +808,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     experiment.add_argument("--out", help="results root (default: the checkout's results/)")
     experiment.add_argument("--fresh", action="store_true", help="start over: delete the experiment's folder first")
+    experiment.add_argument(
+        "--dry-run", action="store_true", help="list the conditions, which are shared or finished; train nothing"
+    )
     experiment.add_argument("--quiet", action="store_true", help="no progress bars")
     experiment.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")
     experiment.add_argument(

@@ -337,3 +337,43 @@ def test_the_cli_passes_workers_engine_and_address_through(tmp_path, monkeypatch
     with pytest.raises(SystemExit) as exit_:
         main([*args, "--engine", "ray"])
     assert exit_.value.code == 2
+
+
+# --- experiment --dry-run: what would train, read from the folders without writing to them ---------------------
+
+
+def test_dry_run_lists_shared_started_and_finished_conditions_and_writes_nothing(tmp_path, capsys):
+    from hrl_teach.cli import main
+
+    out = tmp_path / "results"
+    scale = ["--seeds", "0", "1", "--step-cap", "60000", "--out", str(out), "--dry-run"]
+    assert main(["experiment", "all", *scale]) == 0
+    first = capsys.readouterr().out
+    assert not out.exists()  # a dry run creates no folder
+    rows = {line.split()[0]: line for line in first.splitlines() if line.startswith("  ")}
+    shared = "trained once, in exp1_ppo_vs_oc-paper-custom/oc-four_rooms"
+    assert rows["learned-four_rooms"].endswith(shared) and rows["model_set-four_rooms"].endswith(shared)
+    assert [name for name, line in rows.items() if not line.endswith("new")] == [
+        "learned-four_rooms",
+        "model_set-four_rooms",
+    ]
+    # OC: 3 mazes, every-step, hand-set (2 agents each) and the sweep's 11 ξ × 2; PPO: 3 mazes and V1–V3 (2 each)
+    assert "To train: 12 conditions, 44 agents, at most 2.6M agent-steps (Option-Critic 1.9M, PPO 0.7M)" in first
+
+    # a condition half trained, and one finished in two chunks, as their progress.json files say
+    hand = out / "exp3_handset_subgoals-paper-custom" / "hand_set-four_rooms"
+    hand.mkdir(parents=True)
+    (hand / "progress.json").write_text(json.dumps({"steps": 30_000, "finished": False}))
+    model = out / "exp3_handset_subgoals-paper-custom" / "model_set-four_rooms"
+    for chunk in ("agents-0-0", "agents-1-1"):
+        (model / chunk).mkdir(parents=True)
+        (model / chunk / "progress.json").write_text(json.dumps({"steps": 60_000, "finished": True}))
+    (model / "plan.json").write_text(json.dumps({"agents": 2, "chunks": [[0, 1], [1, 2]]}))
+    before = sorted(p.relative_to(out) for p in out.rglob("*"))
+    assert main(["experiment", "3", *scale]) == 0
+    again = capsys.readouterr().out
+    rows = {line.split()[0]: line for line in again.splitlines() if line.startswith("  ")}
+    assert rows["model_set-four_rooms"].endswith("finished")  # experiment 3 alone: in its own folder
+    assert rows["hand_set-four_rooms"].endswith("started (50% of the cap)")
+    assert "To train: 1 condition, 2 agents, at most 0.1M agent-steps (Option-Critic 0.1M)" in again
+    assert sorted(p.relative_to(out) for p in out.rglob("*")) == before  # nothing written

@@ -54,6 +54,7 @@ __all__ = [
     "TaskResult",
     "current_engine",
     "default_workers",
+    "describe_condition_sets",
     "is_batch_invariant",
     "plan_folder_tasks",
     "plan_tasks",
@@ -657,6 +658,59 @@ def _first_agents(result: ConditionResult, n: int) -> ConditionResult:
     if "agent" in episodes.columns:
         episodes = episodes[episodes["agent"] < n].reset_index(drop=True)
     return ConditionResult(agents, episodes)
+
+
+def _state(folder: Path) -> tuple[str, float]:
+    """A condition folder's training state from its tasks' ``progress.json``: ``"new"``, ``"started"`` (with the
+    mean fraction of the cap its tasks have trained) or ``"finished"``; nothing is written."""
+    records = []
+    for path in [folder / PROGRESS_FILE, *sorted(folder.glob(f"agents-*/{PROGRESS_FILE}"))]:
+        with contextlib.suppress(OSError, ValueError):
+            record = json.loads(path.read_text(encoding="utf-8"))
+            if isinstance(record, dict):
+                records.append(record)
+    if not records:
+        return "new", 0.0
+    try:
+        planned = len(json.loads((folder / PLAN_FILE).read_text(encoding="utf-8"))["chunks"])
+    except (OSError, ValueError, KeyError, TypeError):
+        planned = 1
+    if len(records) >= planned and all(r.get("finished") is True for r in records):
+        return "finished", 1.0
+    steps = [r.get("steps", 0) if isinstance(r.get("steps"), int) else 0 for r in records]
+    return "started", sum(steps) / max(1, planned)
+
+
+def describe_condition_sets(sets: Sequence[tuple[Sequence[Any], str | Path]]) -> list[list[dict[str, Any]]]:
+    """What :func:`train_condition_sets` would do with ``sets``, without training or writing anything: per
+    experiment, per condition its folder, trainer kind, agents, step cap, state (``"new"``, ``"started"`` with
+    ``"trained"`` the lockstep steps done per task on average, or ``"finished"``) and, for a condition another one
+    serves, ``"served_by"`` (that one's folder)."""
+    from hrl_teach.experiments.runner import _kind_of
+
+    placed = [(c, Path(out_dir) / c.name) for conditions, out_dir in sets for c in conditions]
+    keys = [_agent_keys(c) for c, _ in placed]
+    source = _trained_by(keys)
+    rows = []
+    for i, (condition, folder) in enumerate(placed):
+        state, trained = _state(placed[source[i]][1])
+        row = {
+            "condition": condition.name,
+            "folder": folder,
+            "kind": _kind_of(condition.configs),
+            "agents": len(condition.configs),
+            "step_cap": _step_cap(condition.configs[0]),
+            "state": state,
+            "trained": trained,
+        }
+        if source[i] != i:
+            row["served_by"] = placed[source[i]][1]
+        rows.append(row)
+    out, k = [], 0
+    for conditions, _ in sets:
+        out.append(rows[k : k + len(conditions)])
+        k += len(conditions)
+    return out
 
 
 def train_condition_sets(
