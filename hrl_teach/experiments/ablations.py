@@ -483,7 +483,7 @@ _GROUP_ORDER = {
 def readme_block(stems: Sequence[str | Path]) -> str:
     """The README's measured-ablations block: per committed ablation a heading line with its provenance, then one
     line per row and one column per claim (ours, p, verdict). Generated, so that every number is the CSV's
-    (``tests/test_readme_ablations.py`` keeps the README's copy equal to this)."""
+    (``tests/test_readme_tables.py`` keeps the README's copy equal to this)."""
     parts = []
     for stem in stems:
         measured = read_ablation(stem)

@@ -1,0 +1,78 @@
+"""Copy a paper-scale run (``hrl-teach experiment all``) into ``chapters/full_size/``, where the chapters and the
+README's claims table read it (:mod:`hrl_teach.experiments.measured`).
+
+    python scripts/commit_full_size.py results/ [--log full-paper.out]
+
+For each experiment folder ``results/<experiment>-paper/`` it copies the tables (``measured.FILES``) and writes
+``about.json``: the experiment, the date its run last trained (its newest ``progress.json``), the tasks' training
+time, and, from ``--log`` (the command's printed output), the command's wall time and workers. Then run
+``python scripts/update_readme.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import re
+import shutil
+import sys
+from pathlib import Path
+
+from hrl_teach.experiments.engine import training_seconds, untimed_tasks
+from hrl_teach.experiments.measured import FILES
+from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+
+ROOT = Path(__file__).resolve().parent.parent
+WALL = re.compile(r"Wall time of this command: (?P<minutes>[\d.]+) min on (?P<workers>\d+) worker")
+
+
+def _trained(folder: Path) -> str:
+    """The day the run's newest ``progress.json`` was written (UTC)."""
+    newest = max((p.stat().st_mtime for p in folder.rglob("progress.json")), default=None)
+    if newest is None:
+        sys.exit(f"{folder} has no progress.json: it was not trained by `hrl-teach experiment`")
+    return dt.datetime.fromtimestamp(newest, dt.timezone.utc).date().isoformat()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results", type=Path, help="the results root of the run (its <experiment>-paper/ folders)")
+    parser.add_argument("--log", type=Path, help="the command's output, for its wall time")
+    parser.add_argument("--dest", type=Path, default=ROOT / "chapters" / "full_size")
+    args = parser.parse_args(argv)
+    wall = WALL.search(args.log.read_text(encoding="utf-8")) if args.log else None
+    if args.log and wall is None:
+        sys.exit(f"{args.log} has no 'Wall time of this command' line: did the run finish?")
+    for number in sorted(EXPERIMENTS):
+        name = get_experiment(number).NAME
+        source = args.results / f"{name}-paper"
+        missing = [f for f in FILES if not (source / f).is_file()]
+        if missing:
+            sys.exit(f"{source} lacks {', '.join(missing)}: run `hrl-teach experiment all` to the end first")
+        dest = args.dest / name
+        dest.mkdir(parents=True, exist_ok=True)
+        for file in FILES:
+            shutil.copyfile(source / file, dest / file)
+        # a condition another experiment's folder trained (same_as.json) adds its time there, not here
+        about = {
+            "experiment": number,
+            "name": name,
+            "trained": _trained(source),
+            "task_minutes": round(training_seconds(source) / 60, 1),
+            "untimed_tasks": untimed_tasks(source),
+            "condition_minutes": {  # where the time went; 0 for a condition read from another folder
+                c.name: round(training_seconds(c) / 60, 1) for c in sorted(source.iterdir()) if c.is_dir()
+            },
+            "command": "hrl-teach experiment all",
+        }
+        if wall is not None:
+            about["command_wall_minutes"] = float(wall["minutes"])
+            about["command_workers"] = int(wall["workers"])
+        (dest / "about.json").write_text(json.dumps(about, indent=1) + "\n", encoding="utf-8")
+        print(f"{dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest}: {', '.join(FILES)}, about.json")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,74 @@
+"""The README's generated tables (the measured ablations, the claims at the paper's scale) are the committed
+files' numbers: no number in them is typed by hand."""
+
+from __future__ import annotations
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+import pytest
+
+from hrl_teach.errors import UserError
+from hrl_teach.experiments.measured import read_full_size, readme_claims_block
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _script():
+    spec = importlib.util.spec_from_file_location("update_readme", ROOT / "scripts" / "update_readme.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _blocks(script, name):
+    pattern, _ = script.BLOCKS[name]
+    return list(pattern.finditer((ROOT / "README.md").read_text(encoding="utf-8")))
+
+
+def test_the_readme_shows_exactly_the_committed_tables():
+    script = _script()
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    ablations, claims = _blocks(script, "ablations"), _blocks(script, "claims")
+    assert ablations, "README.md lost its <!-- ablations:begin ... --> block"
+    assert claims, "README.md lost its <!-- claims:begin ... --> block"
+    for block in ablations:
+        for stem in block["stems"].split():
+            assert (ROOT / f"{stem}.csv").is_file() and (ROOT / f"{stem}.json").is_file(), stem
+    for block in claims:
+        for folder in block["stems"].split():
+            assert (ROOT / folder / "claims.csv").is_file() and (ROOT / folder / "about.json").is_file(), folder
+    assert script.updated(text) == text, "README.md is out of date: run python scripts/update_readme.py"
+
+
+@pytest.mark.parametrize(("name", "cell"), [("ablations", "| `default` | "), ("claims", "| 1 | ")])
+def test_a_changed_number_is_caught(name, cell):
+    script = _script()
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    body = _blocks(script, name)[0]["body"]
+    first_cell = body.index(cell) + len(cell)
+    tampered = text.replace(body, body[:first_cell] + "9" + body[first_cell:], 1)
+    assert script.updated(tampered) == text and tampered != text
+
+
+def test_the_claims_block_says_where_when_and_at_what_scale_each_experiment_ran():
+    folders = sorted((ROOT / "chapters" / "full_size").iterdir())
+    block = readme_claims_block(folders)
+    for folder in folders:
+        measured = read_full_size(folder)
+        assert f"Experiment {measured.experiment}: trained {measured.about['trained']} on " in block
+        assert f"cap {measured.about['scale']['step_cap']:,} steps" in block
+        for line in measured.claims.itertuples(index=False):  # every claim, with its numbers as the CSV has them
+            assert f"| {measured.experiment} | {line.claim} | {line.metric} |" in block
+            assert f"| {line.ours} |" in block
+
+
+def test_a_folder_that_is_not_a_full_size_run_is_a_one_line_error(tmp_path):
+    with pytest.raises(UserError, match="cannot read the full-size run .* scripts/commit_full_size.py"):
+        read_full_size(tmp_path)
+    source = next((ROOT / "chapters" / "full_size").iterdir())
+    shutil.copytree(source, tmp_path / "copy")
+    (tmp_path / "copy" / "claims.csv").write_text("a,b\n1,2\n", encoding="utf-8")
+    with pytest.raises(UserError, match="is not a claims table"):
+        read_full_size(tmp_path / "copy")
