@@ -1,7 +1,7 @@
 """Copy a paper-scale run (``hrl-teach experiment all``) into ``chapters/full_size/``, where the chapters and the
 README's claims table read it (:mod:`hrl_teach.experiments.measured`).
 
-    python scripts/commit_full_size.py results/ [--log full-paper.out]
+    python scripts/commit_full_size.py results/ [--log full-paper.out] [--experiments 1 2 3]
 
 For each experiment folder ``results/<experiment>-paper/`` it copies the tables (``measured.FILES``) and writes
 ``about.json``: the experiment, the date its run last trained (its newest ``progress.json``), the tasks' training
@@ -40,11 +40,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("results", type=Path, help="the results root of the run (its <experiment>-paper/ folders)")
     parser.add_argument("--log", type=Path, help="the command's output, for its wall time")
     parser.add_argument("--dest", type=Path, default=ROOT / "chapters" / "full_size")
+    parser.add_argument("--experiments", type=int, nargs="+", choices=sorted(EXPERIMENTS), help="default: all")
     args = parser.parse_args(argv)
     wall = WALL.search(args.log.read_text(encoding="utf-8")) if args.log else None
     if args.log and wall is None:
         sys.exit(f"{args.log} has no 'Wall time of this command' line: did the run finish?")
-    for number in sorted(EXPERIMENTS):
+    for number in args.experiments or sorted(EXPERIMENTS):
         name = get_experiment(number).NAME
         source = args.results / f"{name}-paper"
         missing = [f for f in FILES if not (source / f).is_file()]
