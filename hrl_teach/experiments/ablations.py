@@ -338,8 +338,14 @@ def _machines(folder: Path) -> list[str]:
         runs = json.loads((folder / "environment.json").read_text(encoding="utf-8")).get("runs", [])
     except (OSError, ValueError, AttributeError):
         return []
-    lines = {f"{r.get('cpu')}, {r.get('cores')} cores, torch {r.get('torch')}, numba {r.get('numba')}" for r in runs}
-    return sorted(lines)
+    return machine_lines(runs)
+
+
+def machine_lines(runs: Sequence[dict[str, Any]]) -> list[str]:
+    """The distinct machines of ``environment.json``'s run records, one line each (CPU, cores, torch, numba)."""
+    return sorted(
+        {f"{r.get('cpu')}, {r.get('cores')} cores, torch {r.get('torch')}, numba {r.get('numba')}" for r in runs}
+    )
 
 
 def row_words(row: str) -> str:
@@ -357,7 +363,7 @@ def row_words(row: str) -> str:
     return row
 
 
-def _p(value: Any) -> str:
+def p_text(value: Any) -> str:
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -370,11 +376,13 @@ def ablation_markdown(table: pd.DataFrame) -> str:
     parts = []
     for claim, lines in table.groupby("claim", sort=False):
         first = lines.iloc[0]
-        parts.append(f"**{claim}** ({first['metric']}; the paper {first['paper'] or '—'}, p {_p(first['paper_p'])})\n")
+        parts.append(
+            f"**{claim}** ({first['metric']}; the paper {first['paper'] or '—'}, p {p_text(first['paper_p'])})\n"
+        )
         parts.append("| row | switched | ours | p | verdict |")
         parts.append("|---|---|---|---:|:---:|")
         for line in lines.itertuples(index=False):
-            parts.append(f"| {line.row} | {line.switches} | {line.ours} | {_p(line.p_value)} | {line.verdict} |")
+            parts.append(f"| {line.row} | {line.switches} | {line.ours} | {p_text(line.p_value)} | {line.verdict} |")
         parts.append("")
     return "\n".join(parts)
 
@@ -504,7 +512,7 @@ def readme_block(stems: Sequence[str | Path]) -> str:
         parts.append("|---|" + "---|" * len(order))
         papers = " | ".join(
             f"{paper.loc[c, 'paper'] if pd.notna(paper.loc[c, 'paper']) and paper.loc[c, 'paper'] else '—'} "
-            f"(p {_p(paper.loc[c, 'paper_p'])})"
+            f"(p {p_text(paper.loc[c, 'paper_p'])})"
             for c in order
         )
         parts.append(f"| the paper | {papers} |")
@@ -516,7 +524,7 @@ def readme_block(stems: Sequence[str | Path]) -> str:
                     cells.append("—")
                     continue
                 line = line.iloc[0]
-                cells.append(f"{line.ours} (p {_p(line.p_value)}) {line.verdict}")
+                cells.append(f"{line.ours} (p {p_text(line.p_value)}) {line.verdict}")
             parts.append(f"| `{row}` | " + " | ".join(cells) + " |")
         parts.append("")
     return "\n".join(parts).rstrip("\n") + "\n"

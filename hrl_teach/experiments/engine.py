@@ -660,7 +660,7 @@ def _first_agents(result: ConditionResult, n: int) -> ConditionResult:
     return ConditionResult(agents, episodes)
 
 
-def _state(folder: Path) -> tuple[str, float]:
+def _state(folder: Path, n_agents: int) -> tuple[str, float]:
     """A condition folder's training state from its tasks' ``progress.json``: ``"new"``, ``"started"`` (with the
     mean fraction of the cap its tasks have trained) or ``"finished"``; nothing is written."""
     records = []
@@ -671,10 +671,7 @@ def _state(folder: Path) -> tuple[str, float]:
                 records.append(record)
     if not records:
         return "new", 0.0
-    try:
-        planned = len(json.loads((folder / PLAN_FILE).read_text(encoding="utf-8"))["chunks"])
-    except (OSError, ValueError, KeyError, TypeError):
-        planned = 1
+    planned = len(_saved_plan(folder, n_agents) or [(0, n_agents)])  # a bad plan.json: the error a run would give
     if len(records) >= planned and all(r.get("finished") is True for r in records):
         return "finished", 1.0
     steps = [r.get("steps", 0) if isinstance(r.get("steps"), int) else 0 for r in records]
@@ -693,7 +690,7 @@ def describe_condition_sets(sets: Sequence[tuple[Sequence[Any], str | Path]]) ->
     source = _trained_by(keys)
     rows = []
     for i, (condition, folder) in enumerate(placed):
-        state, trained = _state(placed[source[i]][1])
+        state, trained = _state(placed[source[i]][1], len(placed[source[i]][0].configs))
         row = {
             "condition": condition.name,
             "folder": folder,

@@ -19,20 +19,13 @@ from typing import Any
 import pandas as pd
 
 from hrl_teach.errors import UserError
+from hrl_teach.experiments.ablations import machine_lines, p_text
 from hrl_teach.verdict import Verdict
 
 __all__ = ["FILES", "FullSize", "read_full_size", "readme_claims_block"]
 
 #: The files of an experiment's results folder that are committed (besides the written ``about.json``).
 FILES = ("agents.csv", "claims.csv", "paper_table.csv", "scale.json", "environment.json")
-
-
-def _p(value: Any) -> str:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return "—"
-    return "—" if value != value else f"{value:.2g}"
 
 
 @dataclass
@@ -89,9 +82,7 @@ def read_full_size(folder: str | Path) -> FullSize:
     missing = [c for c in ("claim", "metric", "paper", "ours", "paper_p", "p_value", "verdict") if c not in claims]
     if missing:
         raise UserError(f"{folder}/claims.csv is not a claims table (no {', '.join(missing)})")
-    about["machines"] = sorted(
-        {f"{r.get('cpu')}, {r.get('cores')} cores, torch {r.get('torch')}, numba {r.get('numba')}" for r in runs}
-    )
+    about["machines"] = machine_lines(runs)
     return FullSize(claims, agents, paper_table, about)
 
 
@@ -117,17 +108,13 @@ def _model_sizes(measured: FullSize) -> list[str]:
     return lines
 
 
-def _numbers(folders: Sequence[str | Path]) -> list[int]:
-    return [read_full_size(f).experiment for f in folders]
-
-
 def readme_claims_block(folders: Sequence[str | Path]) -> str:
     """The README's claims table: per experiment a provenance line, then one line per claim (the paper's numbers
     and p, ours and our p, the verdict), and for experiment 1 its model-size table."""
+    runs = [read_full_size(folder) for folder in folders]  # each folder read once
     parts: list[str] = []
     walls = set()
-    for folder in folders:
-        measured = read_full_size(folder)
+    for measured in runs:
         parts.append(f"Experiment {measured.experiment}: {measured.provenance()}.")
         if "command_wall_minutes" in measured.about:
             about = measured.about
@@ -135,31 +122,32 @@ def readme_claims_block(folders: Sequence[str | Path]) -> str:
                 f"`{about['command']}`: {about['command_wall_minutes']:.0f} min on {about['command_workers']} workers"
             )
     if len(walls) == 1:
-        parts.insert(0, f"Wall time of {walls.pop()} (experiments {', '.join(map(str, _numbers(folders)))} together).")
+        parts.insert(
+            0, f"Wall time of {walls.pop()} (experiments {', '.join(str(m.experiment) for m in runs)} together)."
+        )
     parts += [
         "",
         "| exp | claim | metric | paper | ours | p paper | p ours | verdict |",
         "|---|---|---|---|---|---|---|---|",
     ]
     sizes: list[str] = []
-    for folder in folders:
-        measured = read_full_size(folder)
+    for measured in runs:
         for line in measured.claims.itertuples(index=False):
             verdict = Verdict.parse(line.verdict)
             paper = line.paper if isinstance(line.paper, str) and line.paper else "—"
+            reason = str(line.reason).replace("|", "∣")  # a "|" would end the table cell
             parts.append(
-                f"| {measured.experiment} | {line.claim} | {line.metric} | {paper} | {line.ours} | {_p(line.paper_p)} "
-                f"| {_p(line.p_value)} | {verdict.symbol} {str(line.reason).replace('|', '∣')} |"
+                f"| {measured.experiment} | {line.claim} | {line.metric} | {paper} | {line.ours} "
+                f"| {p_text(line.paper_p)} | {p_text(line.p_value)} | {verdict.symbol} {reason} |"
             )
         sizes = sizes or _model_sizes(measured)
-    return "\n".join(parts + sizes + _where_the_time_went(folders)) + "\n"
+    return "\n".join(parts + sizes + _where_the_time_went(runs)) + "\n"
 
 
-def _where_the_time_went(folders: Sequence[str | Path]) -> list[str]:
+def _where_the_time_went(runs: Sequence[FullSize]) -> list[str]:
     """The conditions' training time (task-minutes, summed over resumes), longest first: where a run's hours go."""
     minutes = []
-    for folder in folders:
-        measured = read_full_size(folder)
+    for measured in runs:
         for condition, value in measured.about.get("condition_minutes", {}).items():
             if isinstance(value, (int, float)) and value > 0:
                 minutes.append((value, f"{measured.about.get('name', measured.experiment)}/{condition}"))
