@@ -129,6 +129,29 @@ def test_a_condition_that_would_outlast_the_rest_is_split_by_its_cost(tmp_path):
     assert [t.label for t in engine.plan_tasks([oc, ppo], tmp_path / "one", workers=1)] == ["oc", "ppo"]
 
 
+def test_a_wide_condition_is_shared_out_whatever_its_estimated_cost(tmp_path):
+    """Experiment 4's sweep (55 agents) looked cheap beside PPO's caps and trained as one task on one core for
+    hours; a condition of at least MIN_CHUNK agents per worker is now split one chunk per worker, and a condition
+    of the paper's five seeds stays whole (a batch is cheaper per agent than one agent alone)."""
+    sweep = Condition("sweep", [replace(OC.configs[0], seed=s) for s in range(55)])
+    five = Condition("five", [replace(OC.configs[0], seed=s) for s in range(5)])
+    dear = Condition("ppo", [replace(c, step_cap=10**7) for c in PPO.configs])  # the cost estimate: most of the work
+    assert engine.task_cost(sweep.configs) * 2 < engine.task_cost(dear.configs)
+    tasks = engine.plan_tasks([dear, sweep, five], tmp_path / "two", workers=2)
+    assert [(t.label, len(t.configs)) for t in tasks] == [
+        ("ppo/agents-0-0", 1),
+        ("ppo/agents-1-1", 1),
+        ("sweep/agents-0-27", 28),
+        ("sweep/agents-28-54", 27),
+        ("five", 5),
+    ]
+    wide = engine.plan_tasks([sweep, five], tmp_path / "many", workers=12)  # 11 + 1 tasks: none idle
+    assert [len(t.configs) for t in wide if t.condition == "sweep"] == [5] * 11  # at least MIN_CHUNK agents a chunk
+    assert [t.label for t in wide if t.condition == "five"] == ["five"]
+    assert engine.MIN_CHUNK == 5
+    assert [t.label for t in engine.plan_tasks([sweep], tmp_path / "one", workers=1)] == ["sweep"]
+
+
 def test_checkpoints_come_every_two_percent_of_the_cap():
     assert engine.checkpoint_cadence(OC.configs) == 100  # at least 100 steps
     assert engine.checkpoint_cadence([preset("paper", step_cap=40_000)]) == 800

@@ -229,6 +229,12 @@ def _saved_plan(folder: Path, n_agents: int) -> list[tuple[int, int]] | None:
 STEP_COST = {"option_critic": 1.0, "ppo": 15.0}
 
 
+#: Fewest agents in a chunk that the engine splits off without need: the paper's seeds per condition. A batch
+#: is cheaper per agent than one agent alone (benchmarks/README_option_critic.md, 2026-12-20: Option-Critic at
+#: 4,500 agent-steps/s for one agent, 8,600 for five, 11,600 for 55), so small conditions stay whole.
+MIN_CHUNK = 5
+
+
 def task_cost(configs: Sequence[Any]) -> float:
     """Every agent's step cap times its trainer's :data:`STEP_COST`: how long a task is expected to take."""
     from hrl_teach.experiments import runner
@@ -238,13 +244,21 @@ def task_cost(configs: Sequence[Any]) -> float:
 
 
 def _chunk_counts(conditions: Sequence[Any], fixed: dict[int, int], workers: int) -> list[int]:
-    """Chunks per condition (by position): split the splittable one with the most agents per chunk until each
-    worker has a task; then, while a condition's chunks would each cost more than a worker's fair share of the
-    whole (:func:`task_cost`), split it further (up to one chunk per worker)."""
+    """Chunks per condition (by position), for the splittable conditions not yet started:
+
+    1. each into one chunk per worker, as long as every chunk keeps :data:`MIN_CHUNK` agents
+       (whatever :func:`task_cost` says: it cannot tell which condition will run longest, since
+       PPO agents stop far below their cap and a sweep's Option-Critic agents run to it);
+    2. then, while some worker has no task, the one with the most agents per chunk once more;
+    3. then, while a condition's chunks would each cost more than a worker's fair share of the
+       whole (:func:`task_cost`), that one further (at most one chunk per worker and per agent).
+    """
     counts = [fixed.get(i, 1) for i in range(len(conditions))]
     free = [
         i for i, c in enumerate(conditions) if i not in fixed and len(c.configs) > 1 and is_batch_invariant(c.configs)
     ]
+    for i in free:
+        counts[i] = max(1, min(workers, len(conditions[i].configs) // MIN_CHUNK))
     while sum(counts) < workers:
         candidates = [i for i in free if counts[i] < len(conditions[i].configs)]
         if not candidates:
