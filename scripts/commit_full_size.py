@@ -1,12 +1,15 @@
 """Copy a paper-scale run (``hrl-teach experiment all``) into ``chapters/full_size/``, where the chapters and the
 README's claims table read it (:mod:`hrl_teach.experiments.measured`).
 
-    python scripts/commit_full_size.py results/ [--log full-paper.out] [--experiments 1 2 3]
+    python scripts/commit_full_size.py results/ [--log full-paper.out ...] [--stopped-minutes M ...]
+                                       [--experiments 1 2 3]
 
 For each experiment folder ``results/<experiment>-paper/`` it copies the tables (``measured.FILES``) and writes
 ``about.json``: the experiment, the date its run last trained (its newest ``progress.json``), the tasks' training
-time, and, from ``--log`` (the command's printed output), the command's wall time and workers. Then run
-``python scripts/update_readme.py``.
+time, and, from ``--log`` (the command's printed output), the command's wall time and workers. A run stopped
+and resumed is several commands: give each finished command's log, and for each command stopped before it
+printed its wall time (a kill, a session's end) ``--stopped-minutes`` with the time it had run (its progress
+bar's last elapsed time); the wall time is their sum. Then run ``python scripts/update_readme.py``.
 """
 
 from __future__ import annotations
@@ -38,13 +41,28 @@ def _trained(folder: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", type=Path, help="the results root of the run (its <experiment>-paper/ folders)")
-    parser.add_argument("--log", type=Path, help="the command's output, for its wall time")
+    parser.add_argument("--log", type=Path, nargs="+", default=[], help="each command's output, for its wall time")
+    parser.add_argument(
+        "--stopped-minutes",
+        type=float,
+        nargs="+",
+        default=[],
+        help="the minutes each command that was stopped before its end had run (it printed no wall time)",
+    )
     parser.add_argument("--dest", type=Path, default=ROOT / "chapters" / "full_size")
     parser.add_argument("--experiments", type=int, nargs="+", choices=sorted(EXPERIMENTS), help="default: all")
     args = parser.parse_args(argv)
-    wall = WALL.search(args.log.read_text(encoding="utf-8")) if args.log else None
-    if args.log and wall is None:
-        sys.exit(f"{args.log} has no 'Wall time of this command' line: did the run finish?")
+    walls = []
+    for log in args.log:
+        wall = WALL.search(log.read_text(encoding="utf-8"))
+        if wall is None:
+            sys.exit(f"{log} has no 'Wall time of this command' line: if it was stopped, give --stopped-minutes")
+        walls.append(wall)
+    if args.stopped_minutes and not walls:
+        sys.exit("--stopped-minutes needs the --log of the command that finished the run (for its workers)")
+    if len({int(w["workers"]) for w in walls}) > 1:
+        sys.exit(f"the logs' commands ran on different numbers of workers: {', '.join(str(p) for p in args.log)}")
+    parts = [float(w["minutes"]) for w in walls] + list(args.stopped_minutes)
     for number in args.experiments or sorted(EXPERIMENTS):
         name = get_experiment(number).NAME
         source = args.results / f"{name}-paper"
@@ -67,9 +85,11 @@ def main(argv: list[str] | None = None) -> int:
             },
             "command": "hrl-teach experiment all",
         }
-        if wall is not None:
-            about["command_wall_minutes"] = float(wall["minutes"])
-            about["command_workers"] = int(wall["workers"])
+        if walls:
+            about["command_wall_minutes"] = round(sum(parts), 1)
+            about["command_workers"] = int(walls[0]["workers"])
+            if len(parts) > 1:  # stopped and resumed: each command's minutes (the stopped ones last)
+                about["command_parts_minutes"] = parts
         (dest / "about.json").write_text(json.dumps(about, indent=1) + "\n", encoding="utf-8")
         print(f"{dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest}: {', '.join(FILES)}, about.json")
     return 0

@@ -72,3 +72,39 @@ def test_a_folder_that_is_not_a_full_size_run_is_a_one_line_error(tmp_path):
     (tmp_path / "copy" / "claims.csv").write_text("a,b\n1,2\n", encoding="utf-8")
     with pytest.raises(UserError, match="is not a claims table"):
         read_full_size(tmp_path / "copy")
+
+
+def _commit_script():
+    spec = importlib.util.spec_from_file_location("commit_full_size", ROOT / "scripts" / "commit_full_size.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_run_stopped_and_resumed_reports_the_sum_of_its_commands(tmp_path):
+    """The full paper may outlast a session: one command stopped (no wall-time line in its log), one that resumed
+    and finished it. about.json and the README line give their sum and each part."""
+    committed = ROOT / "chapters" / "full_size" / "exp3_handset_subgoals"
+    results = tmp_path / "results" / "exp3_handset_subgoals-paper"
+    shutil.copytree(committed, results, ignore=shutil.ignore_patterns("about.json"))
+    (results / "hand_set-four_rooms").mkdir()
+    (results / "hand_set-four_rooms" / "progress.json").write_text('{"steps": 9, "finished": true, "seconds": 600}')
+    log = tmp_path / "second.out"
+    log.write_text("...\nWall time of this command: 71.4 min on 2 workers; the tasks' training ...\n")
+    script = _commit_script()
+    dest = tmp_path / "full_size"
+    argv = [str(tmp_path / "results"), "--experiments", "3", "--dest", str(dest), "--log", str(log)]
+    assert script.main([*argv, "--stopped-minutes", "166"]) == 0
+    about = read_full_size(dest / "exp3_handset_subgoals").about
+    assert about["command_wall_minutes"] == 237.4 and about["command_parts_minutes"] == [71.4, 166.0]
+    assert about["task_minutes"] == 10.0 and about["command_workers"] == 2
+    line = readme_claims_block([dest / "exp3_handset_subgoals"]).splitlines()[0]
+    assert line == (
+        "Wall time of `hrl-teach experiment all`: 237 min on 2 workers, in 2 commands (stopped and resumed: 71 + 166"
+        " min) (experiments 3 together)."
+    )
+    (tmp_path / "stopped.out").write_text("no wall time here\n")
+    with pytest.raises(SystemExit, match="has no 'Wall time of this command' line: if it was stopped"):
+        script.main([*argv[:-1], str(tmp_path / "stopped.out")])
+    with pytest.raises(SystemExit, match="--stopped-minutes needs the --log"):
+        script.main([*argv[:-2], "--stopped-minutes", "5"])

@@ -118,9 +118,14 @@ def readme_claims_block(folders: Sequence[str | Path]) -> str:
         parts.append(f"Experiment {measured.experiment}: {measured.provenance()}.")
         if "command_wall_minutes" in measured.about:
             about = measured.about
-            walls.add(
+            wall = (
                 f"`{about['command']}`: {about['command_wall_minutes']:.0f} min on {about['command_workers']} workers"
             )
+            commands = about.get("command_parts_minutes") or []
+            if len(commands) > 1:
+                each = " + ".join(f"{m:.0f}" for m in commands)
+                wall += f", in {len(commands)} commands (stopped and resumed: {each} min)"
+            walls.add(wall)
     if len(walls) == 1:
         parts.insert(
             0, f"Wall time of {walls.pop()} (experiments {', '.join(str(m.experiment) for m in runs)} together)."
