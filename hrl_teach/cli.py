@@ -555,7 +555,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     if args.dry_run:
-        _print_plan(numbers, scale, args.out)
+        _print_plan(numbers, scale, args.out, spec.n_workers)
         return 0
     import torch
 
@@ -676,8 +676,8 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_plan(numbers: list[int], scale: Any, out: str | None) -> None:
-    """What ``experiment`` would train (``--dry-run``): each condition, its agents and state, and the totals."""
+def _print_plan(numbers: list[int], scale: Any, out: str | None, workers: int) -> None:
+    """What ``experiment`` would train (``--dry-run``): each condition, its agents, state and tasks, the totals."""
     from hrl_teach.experiments.base import default_results_dir
     from hrl_teach.experiments.engine import describe_condition_sets
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
@@ -687,7 +687,7 @@ def _print_plan(numbers: list[int], scale: Any, out: str | None) -> None:
     names = {"option_critic": "Option-Critic", "ppo": "PPO"}
     to_train: dict[str, int] = {}
     conditions = agents = 0
-    for number, (_, folder), rows in zip(numbers, sets, describe_condition_sets(sets), strict=True):
+    for number, (_, folder), rows in zip(numbers, sets, describe_condition_sets(sets, workers), strict=True):
         print(f"Experiment {number}: {EXPERIMENTS[number][1]} ({scale.tag}) → {folder}")
         for row in rows:
             if "served_by" in row:
@@ -696,6 +696,8 @@ def _print_plan(numbers: list[int], scale: Any, out: str | None) -> None:
                 state = f"started ({row['trained'] / row['step_cap']:.0%} of the cap)" if row["step_cap"] else "started"
             else:
                 state = row["state"]
+            if "served_by" not in row and row["state"] != "finished" and row["tasks"] > 1:
+                state += f", in {row['tasks']} tasks"
             print(f"  {row['condition']:<34} {row['agents']:>3} {names[row['kind']]:<13} {state}")
             if "served_by" not in row and row["state"] != "finished":
                 conditions, agents = conditions + 1, agents + row["agents"]

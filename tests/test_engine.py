@@ -382,6 +382,9 @@ def test_dry_run_lists_shared_started_and_finished_conditions_and_writes_nothing
     ]
     # OC: 3 mazes, every-step, hand-set (2 agents each) and the sweep's 11 ξ × 2; PPO: 3 mazes and V1–V3 (2 each)
     assert "To train: 12 conditions, 44 agents, at most 2.6M agent-steps (Option-Critic 1.9M, PPO 0.7M)" in first
+    assert main(["experiment", "all", *scale, "--workers", "2"]) == 0  # the sweep's 22 agents: one chunk a worker
+    split = [line.split()[0] for line in capsys.readouterr().out.splitlines() if line.endswith("new, in 2 tasks")]
+    assert split == ["sweep-four_rooms"] and not out.exists()
 
     # a condition half trained, and one finished in two chunks, as their progress.json files say
     hand = out / "exp3_handset_subgoals-paper-custom" / "hand_set-four_rooms"

@@ -277,6 +277,18 @@ def _chunk_counts(conditions: Sequence[Any], fixed: dict[int, int], workers: int
         counts[dearest] += 1
 
 
+def _splits_kept(placed: Sequence[tuple[Any, Path]]) -> dict[int, list[tuple[int, int]]]:
+    """The conditions (by position) already started, with the chunks they keep: one for a folder started unsplit
+    (its ``job.json``), the saved plan for a split one. Reads only."""
+    saved: dict[int, list[tuple[int, int]]] = {}
+    for i, (c, folder) in enumerate(placed):
+        if (Path(folder) / "job.json").exists():
+            saved[i] = [(0, len(c.configs))]
+        elif (plan := _saved_plan(Path(folder), len(c.configs))) is not None:
+            saved[i] = plan
+    return saved
+
+
 def plan_tasks(
     conditions: Sequence[Any], out_dir: str | Path, workers: int = 1, checkpoint_every: int | None = None
 ) -> list[Task]:
@@ -291,15 +303,8 @@ def plan_folder_tasks(
     """:func:`plan_tasks` for conditions each with its own run folder (several experiments planned together)."""
     conditions = [c for c, _ in placed]
     folders = [Path(f) for _, f in placed]
-    fixed: dict[int, int] = {}
-    saved: dict[int, list[tuple[int, int]]] = {}
-    for i, (c, folder) in enumerate(zip(conditions, folders, strict=True)):
-        if (folder / "job.json").exists():
-            fixed[i] = 1
-        elif (plan := _saved_plan(folder, len(c.configs))) is not None:
-            saved[i] = plan
-            fixed[i] = len(plan)
-    counts = _chunk_counts(conditions, fixed, workers)
+    saved = _splits_kept(placed)
+    counts = _chunk_counts(conditions, {i: len(plan) for i, plan in saved.items()}, workers)
     tasks = []
     for i, (c, folder) in enumerate(zip(conditions, folders, strict=True)):
         chunks = saved.get(i) or _chunks(len(c.configs), counts[i])
@@ -692,16 +697,22 @@ def _state(folder: Path, n_agents: int) -> tuple[str, float]:
     return "started", sum(steps) / max(1, planned)
 
 
-def describe_condition_sets(sets: Sequence[tuple[Sequence[Any], str | Path]]) -> list[list[dict[str, Any]]]:
-    """What :func:`train_condition_sets` would do with ``sets``, without training or writing anything: per
-    experiment, per condition its folder, trainer kind, agents, step cap, state (``"new"``, ``"started"`` with
-    ``"trained"`` the lockstep steps done per task on average, or ``"finished"``) and, for a condition another one
-    serves, ``"served_by"`` (that one's folder)."""
+def describe_condition_sets(
+    sets: Sequence[tuple[Sequence[Any], str | Path]], workers: int = 1
+) -> list[list[dict[str, Any]]]:
+    """What :func:`train_condition_sets` would do with ``sets`` on ``workers`` workers, without training or writing
+    anything: per experiment, per condition its folder, trainer kind, agents, step cap, state (``"new"``,
+    ``"started"`` with ``"trained"`` the lockstep steps done per task on average, or ``"finished"``), ``"tasks"``
+    (the chunks it trains in) and, for a condition another one serves, ``"served_by"`` (that one's folder)."""
     from hrl_teach.experiments.runner import _kind_of
 
     placed = [(c, Path(out_dir) / c.name) for conditions, out_dir in sets for c in conditions]
     keys = [_agent_keys(c) for c, _ in placed]
     source = _trained_by(keys)
+    unique = [i for i, s in enumerate(source) if s == i]
+    saved = _splits_kept([placed[i] for i in unique])
+    fixed = {k: len(plan) for k, plan in saved.items()}
+    tasks = dict(zip(unique, _chunk_counts([placed[i][0] for i in unique], fixed, workers), strict=True))
     rows = []
     for i, (condition, folder) in enumerate(placed):
         state, trained = _state(placed[source[i]][1], len(placed[source[i]][0].configs))
@@ -713,6 +724,7 @@ def describe_condition_sets(sets: Sequence[tuple[Sequence[Any], str | Path]]) ->
             "step_cap": _step_cap(condition.configs[0]),
             "state": state,
             "trained": trained,
+            "tasks": tasks[source[i]],
         }
         if source[i] != i:
             row["served_by"] = placed[source[i]][1]
