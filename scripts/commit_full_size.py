@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         sys.exit("--stopped-minutes needs the --log of the command that finished the run (for its workers)")
     if len({int(w["workers"]) for w in walls}) > 1:
         sys.exit(f"the logs' commands ran on different numbers of workers: {', '.join(str(p) for p in args.log)}")
-    parts = [float(w["minutes"]) for w in walls] + list(args.stopped_minutes)
+    parts = list(args.stopped_minutes) + [float(w["minutes"]) for w in walls]  # a stopped one came first
     for number in args.experiments or sorted(EXPERIMENTS):
         name = get_experiment(number).NAME
         source = args.results / f"{name}-paper"
@@ -88,7 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         if walls:
             about["command_wall_minutes"] = round(sum(parts), 1)
             about["command_workers"] = int(walls[0]["workers"])
-            if len(parts) > 1:  # stopped and resumed: each command's minutes (the stopped ones last)
+            if len(parts) > 1:  # stopped and resumed: each command's minutes, in order
                 about["command_parts_minutes"] = parts
         (dest / "about.json").write_text(json.dumps(about, indent=1) + "\n", encoding="utf-8")
         print(f"{dest.relative_to(ROOT) if dest.is_relative_to(ROOT) else dest}: {', '.join(FILES)}, about.json")

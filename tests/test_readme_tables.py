@@ -96,11 +96,11 @@ def test_a_run_stopped_and_resumed_reports_the_sum_of_its_commands(tmp_path):
     argv = [str(tmp_path / "results"), "--experiments", "3", "--dest", str(dest), "--log", str(log)]
     assert script.main([*argv, "--stopped-minutes", "166"]) == 0
     about = read_full_size(dest / "exp3_handset_subgoals").about
-    assert about["command_wall_minutes"] == 237.4 and about["command_parts_minutes"] == [71.4, 166.0]
+    assert about["command_wall_minutes"] == 237.4 and about["command_parts_minutes"] == [166.0, 71.4]
     assert about["task_minutes"] == 10.0 and about["command_workers"] == 2
     line = readme_claims_block([dest / "exp3_handset_subgoals"]).splitlines()[0]
     assert line == (
-        "Wall time of `hrl-teach experiment all`: 237 min on 2 workers, in 2 commands (stopped and resumed: 71 + 166"
+        "Wall time of `hrl-teach experiment all`: 237 min on 2 workers, in 2 commands (stopped and resumed: 166 + 71"
         " min) (experiments 3 together)."
     )
     (tmp_path / "stopped.out").write_text("no wall time here\n")
