@@ -696,10 +696,11 @@ def _print_plan(numbers: list[int], scale: Any, out: str | None, workers: int) -
                 state = f"started ({row['trained'] / row['step_cap']:.0%} of the cap)" if row["step_cap"] else "started"
             else:
                 state = row["state"]
-            if "served_by" not in row and row["state"] != "finished" and row["tasks"] > 1:
+            trains_here = "served_by" not in row and row["state"] != "finished"
+            if trains_here and row["tasks"] > 1:
                 state += f", in {row['tasks']} tasks"
             print(f"  {row['condition']:<34} {row['agents']:>3} {names[row['kind']]:<13} {state}")
-            if "served_by" not in row and row["state"] != "finished":
+            if trains_here:
                 conditions, agents = conditions + 1, agents + row["agents"]
                 steps = row["agents"] * (row["step_cap"] or 0) * (1 - min(1.0, row["trained"] / (row["step_cap"] or 1)))
                 to_train[row["kind"]] = to_train.get(row["kind"], 0) + int(steps)

@@ -289,6 +289,15 @@ def _splits_kept(placed: Sequence[tuple[Any, Path]]) -> dict[int, list[tuple[int
     return saved
 
 
+def _planned_counts(
+    placed: Sequence[tuple[Any, Path]], workers: int
+) -> tuple[dict[int, list[tuple[int, int]]], list[int]]:
+    """The splits kept by conditions already started (:func:`_splits_kept`) and the chunks per condition
+    (:func:`_chunk_counts`) over ``workers``: what a run would train, read without writing."""
+    saved = _splits_kept(placed)
+    return saved, _chunk_counts([c for c, _ in placed], {i: len(plan) for i, plan in saved.items()}, workers)
+
+
 def plan_tasks(
     conditions: Sequence[Any], out_dir: str | Path, workers: int = 1, checkpoint_every: int | None = None
 ) -> list[Task]:
@@ -303,8 +312,7 @@ def plan_folder_tasks(
     """:func:`plan_tasks` for conditions each with its own run folder (several experiments planned together)."""
     conditions = [c for c, _ in placed]
     folders = [Path(f) for _, f in placed]
-    saved = _splits_kept(placed)
-    counts = _chunk_counts(conditions, {i: len(plan) for i, plan in saved.items()}, workers)
+    saved, counts = _planned_counts(placed, workers)
     tasks = []
     for i, (c, folder) in enumerate(zip(conditions, folders, strict=True)):
         chunks = saved.get(i) or _chunks(len(c.configs), counts[i])
@@ -710,9 +718,7 @@ def describe_condition_sets(
     keys = [_agent_keys(c) for c, _ in placed]
     source = _trained_by(keys)
     unique = [i for i, s in enumerate(source) if s == i]
-    saved = _splits_kept([placed[i] for i in unique])
-    fixed = {k: len(plan) for k, plan in saved.items()}
-    tasks = dict(zip(unique, _chunk_counts([placed[i][0] for i in unique], fixed, workers), strict=True))
+    tasks = dict(zip(unique, _planned_counts([placed[i] for i in unique], workers)[1], strict=True))
     rows = []
     for i, (condition, folder) in enumerate(placed):
         state, trained = _state(placed[source[i]][1], len(placed[source[i]][0].configs))
