@@ -116,6 +116,27 @@ def test_pose_observer_rebuilds_the_environments_observations_bit_for_bit():
             np.testing.assert_array_equal(dense, obs)
 
 
+@pytest.mark.parametrize("floor", [0.0, 1e-30, 1e-20, 1e-3])
+def test_sparse_place_cells_are_the_dense_observation_scanned(floor):
+    """The place-cell-only path (products of non-zero factors only) gives the scan of the dense row, entry for entry."""
+    env = ContinuousMazeVectorEnv(1, "four_rooms")
+    observer = PoseObserver(env, 0.4)
+    x0, x1, y0, y1 = env.maze.arena
+    rng = np.random.default_rng(7)
+    poses = np.stack([rng.uniform(x0, x1, (3, 200)), rng.uniform(y0, y1, (3, 200)), rng.uniform(-4, 4, (3, 200))], -1)
+    poses[0, :4, :2] = [[x0, y0], [x1, y1], [x0, y1], [0.0, 0.0]]  # corners and the centre
+    dense = observer(poses)
+    for cap in (128, 3):  # 3: every row overflows, the retry must give the same
+        rows = observer.sparse(poses, floor, cap=cap)
+        for k, b in np.ndindex(poses.shape[:2]):
+            row = dense[k, b]
+            keep = np.flatnonzero((row != 0) & (np.abs(row) >= floor))
+            n = rows.count[k, b]
+            np.testing.assert_array_equal(rows.idx[k, b, :n], keep)
+            np.testing.assert_array_equal(rows.val[k, b, :n], row[keep])
+    assert rows.count.min() > 0
+
+
 def test_replay_wraps_around_and_samples_per_agent():
     replay = PoseReplay(2, capacity=3)
     for i in range(5):

@@ -84,6 +84,7 @@ from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
 from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.errors import UserError
 from hrl_teach.metrics import OptionCriticStopping, mean_option_length, option_durations, path_length
+from hrl_teach.subnormals import with_flushed_subnormals
 
 __all__ = ["OptionCriticTrainer", "train_option_critic"]
 
@@ -218,8 +219,9 @@ class OptionCriticTrainer:
         self._bind()
 
     # ================================================================= the loop, in the pseudocode's order
+    @with_flushed_subnormals
     def step(self) -> None:
-        """One step of every agent still training."""
+        """One step of every agent still training (float32 subnormals flushed: :mod:`hrl_teach.subnormals`)."""
         cfg = self.cfg
         u = self.uniforms.next()
         n = self.steps
@@ -295,6 +297,7 @@ class OptionCriticTrainer:
         """Every agent has stopped (its rule or its step cap)."""
         return not len(self.slot_agent)
 
+    @with_flushed_subnormals
     def advance(self, steps: int | None = None, progress: bool = False) -> OptionCriticTrainer:
         """Step until every agent has stopped, or for at most ``steps`` more lockstep steps; returns self."""
         done_steps = 0

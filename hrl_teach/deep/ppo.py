@@ -178,6 +178,7 @@ from hrl_teach.envs.continuous import ContinuousMazeVectorEnv
 from hrl_teach.envs.mazes import RobotGeometry
 from hrl_teach.errors import UserError
 from hrl_teach.metrics import PPOStopping
+from hrl_teach.subnormals import with_flushed_subnormals
 
 __all__ = [
     "AGENT_FIELDS",
@@ -410,6 +411,7 @@ class PPOTrainer:
         # Without a time limit an episode may never end; stop such an agent at its cap anyway.
         return self.stoppers[k].stopped or self.agent_steps[k] >= cfg.step_cap + (cfg.max_episode_steps or 0)
 
+    @with_flushed_subnormals
     def advance(self, steps: int | None = None, *, verbose: bool = False) -> PPOTrainer:
         """Iterate until every agent has stopped, or for about ``steps`` more lockstep steps; returns self.
 
@@ -430,8 +432,12 @@ class PPOTrainer:
                 )
         return self
 
+    @with_flushed_subnormals
     def iterate(self) -> None:
-        """One PPO iteration for every agent: rollout, values, GAE, update (the pseudocode's 1–4)."""
+        """One PPO iteration for every agent: rollout, values, GAE, update (the pseudocode's 1–4).
+
+        Float32 subnormals are flushed to zero meanwhile (:mod:`hrl_teach.subnormals`).
+        """
         running = [k for k in range(self.n_agents) if not self._agent_finished(k)]
         self._collect_rollout()
         if self.configs[0].memory == "windows":

@@ -56,6 +56,43 @@ def observations_at(poses, walls, sensors, floor, out, row0):
 
 
 @njit(cache=True)
+def _sparse_place_cells(px, py, sensors, floor, scratch, idx, val):
+    """The place-cell observation at ``(px, py)`` straight into sparse form; returns the entry count.
+
+    The same float32 values, in the same order, as :func:`kernels.write_observation`
+    followed by a scan of its 1024 values: cell ``j·n_x + i`` is ``float32(g_x[i] · g_y[j])``
+    of the two 1-D factors (:func:`kernels.place_cells_grid`), and only the products of
+    non-zero factors are formed. Entries beyond ``len(idx)`` are counted, not written.
+    """
+    gx, gy = scratch.x, scratch.y
+    kernels.place_cells_grid_factors(px, py, sensors.pc_xs, sensors.pc_ys, sensors.pc_k, gx, gy)
+    nx = gx.shape[0]
+    cap = idx.shape[0]
+    # Both factors are at most 1, so a factor under floor/2 makes every product it enters
+    # round below the floor: only the (contiguous, the factors being unimodal) range of x
+    # factors above it, and the rows whose y factor is above it, can give entries.
+    half = 0.5 * floor
+    lo, hi = nx, 0
+    for i in range(nx):
+        if gx[i] != 0.0 and gx[i] >= half:
+            lo = min(lo, i)
+            hi = i + 1
+    c = 0
+    for j in range(gy.shape[0]):
+        wy = gy[j]
+        if wy == 0.0 or wy < half:
+            continue
+        for i in range(lo, hi):
+            v = np.float32(gx[i] * wy)
+            if v != 0.0 and abs(v) >= floor:
+                if c < cap:
+                    idx[c] = j * nx + i
+                    val[c] = v
+                c += 1
+    return c
+
+
+@njit(cache=True)
 def sparse_observations_at(poses, walls, sensors, floor, row, idx, val, count):
     """Observations at ``poses (K, B, 3)`` as sparse rows: entries ≥ ``floor`` in magnitude into ``idx``/``val``.
 
@@ -67,8 +104,14 @@ def sparse_observations_at(poses, walls, sensors, floor, row, idx, val, count):
     scratch = kernels.make_scratch(sensors)
     cap = idx.shape[2]
     overflow = False
+    cells_only = sensors.pc_offset == 0 and sensors.xy_offset < 0 and sensors.lidar_offset < 0
     for k in range(poses.shape[0]):
         for b in range(poses.shape[1]):
+            if cells_only:
+                c = _sparse_place_cells(poses[k, b, 0], poses[k, b, 1], sensors, floor, scratch, idx[k, b], val[k, b])
+                count[k, b] = c
+                overflow = overflow or c > cap
+                continue
             kernels.write_observation(poses[k, b, 0], poses[k, b, 1], poses[k, b, 2], walls, sensors, row, scratch)
             c = 0
             for i in range(row.shape[0]):

@@ -53,6 +53,7 @@ __all__ = [
     "place_cell_gain",
     "place_cells",
     "place_cells_grid",
+    "place_cells_grid_factors",
     "point_segment_distance",
     "reset_batch",
     "reset_robot",
@@ -330,6 +331,16 @@ def _normalised_gaussian_1d(x, centres, k, out):
 
 
 @njit(cache=True)
+def place_cells_grid_factors(px, py, xs, ys, k, scratch_x, scratch_y):
+    """The two 1-D factors of :func:`place_cells_grid` (cell ``(i, j)`` is ``scratch_x[i]·scratch_y[j]``).
+
+    jit-compiled by Numba.
+    """
+    _normalised_gaussian_1d(px, xs, k, scratch_x)
+    _normalised_gaussian_1d(py, ys, k, scratch_y)
+
+
+@njit(cache=True)
 def place_cells_grid(px, py, xs, ys, k, out, scratch_x, scratch_y):
     """Place cells on the evenly spaced grid ``xs × ys``, by the factorisation of the module docstring.
 
@@ -341,8 +352,7 @@ def place_cells_grid(px, py, xs, ys, k, out, scratch_x, scratch_y):
     """
     nx = xs.shape[0]
     ny = ys.shape[0]
-    _normalised_gaussian_1d(px, xs, k, scratch_x)
-    _normalised_gaussian_1d(py, ys, k, scratch_y)
+    place_cells_grid_factors(px, py, xs, ys, k, scratch_x, scratch_y)
     for j in range(ny):
         wy = scratch_y[j]
         base = j * nx

@@ -39,6 +39,7 @@ from typing import Any
 import pandas as pd
 
 from hrl_teach.errors import UserError
+from hrl_teach.subnormals import keeps_subnormals
 
 __all__ = [
     "CLAIM_FILE",
@@ -223,6 +224,7 @@ def machine_record() -> dict[str, Any]:
         "platform": platform.platform(),
         "python": platform.python_version(),
         **{name: _version(name) for name in _LIBRARIES},
+        "float32_subnormals": "kept" if keeps_subnormals() else "flushed",  # hrl_teach.subnormals
     }
 
 
