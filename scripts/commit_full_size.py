@@ -2,14 +2,16 @@
 README's claims table read it (:mod:`hrl_teach.experiments.measured`).
 
     python scripts/commit_full_size.py results/ [--log full-paper.out ...] [--stopped-minutes M ...]
-                                       [--experiments 1 2 3]
+                                       [--experiments 1 2 3] [--preset fairis] [--dest DIR]
 
 For each experiment folder ``results/<experiment>-paper/`` it copies the tables (``measured.FILES``) and writes
 ``about.json``: the experiment, the date its run last trained (its newest ``progress.json``), the tasks' training
 time, and, from ``--log`` (the command's printed output), the command's wall time and workers. A run stopped
 and resumed is several commands: give each finished command's log, and for each command stopped before it
 printed its wall time (a kill, a session's end) ``--stopped-minutes`` with the time it had run (its progress
-bar's last elapsed time); the wall time is their sum. Then run ``python scripts/update_readme.py``.
+bar's last elapsed time); the wall time is their sum. ``--preset fairis`` copies a run of
+``hrl-teach experiment N --preset fairis`` (``results/<experiment>-paper-fairis/``) instead. Then run
+``python scripts/update_readme.py``.
 """
 
 from __future__ import annotations
@@ -22,9 +24,12 @@ import shutil
 import sys
 from pathlib import Path
 
+from hrl_teach.deep.oc_config import PRESETS as CONFIG_PRESETS
 from hrl_teach.experiments.engine import training_seconds, untimed_tasks
 from hrl_teach.experiments.measured import FILES
 from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
+
+PRESETS = tuple(name for name in CONFIG_PRESETS if name != "paper")  # "paper" is the default run
 
 ROOT = Path(__file__).resolve().parent.parent
 WALL = re.compile(r"Wall time of this command: (?P<minutes>[\d.]+) min on (?P<workers>\d+) worker")
@@ -51,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--dest", type=Path, default=ROOT / "chapters" / "full_size")
     parser.add_argument("--experiments", type=int, nargs="+", choices=sorted(EXPERIMENTS), help="default: all")
+    parser.add_argument("--preset", choices=PRESETS, help="the run's preset (default: none, today's defaults)")
     args = parser.parse_args(argv)
     walls = []
     for log in args.log:
@@ -65,10 +71,11 @@ def main(argv: list[str] | None = None) -> int:
     parts = list(args.stopped_minutes) + [float(w["minutes"]) for w in walls]  # a stopped one came first
     for number in args.experiments or sorted(EXPERIMENTS):
         name = get_experiment(number).NAME
-        source = args.results / f"{name}-paper"
+        source = args.results / (f"{name}-paper-{args.preset}" if args.preset else f"{name}-paper")
+        command = f"hrl-teach experiment {number} --preset {args.preset}" if args.preset else "hrl-teach experiment all"
         missing = [f for f in FILES if not (source / f).is_file()]
         if missing:
-            sys.exit(f"{source} lacks {', '.join(missing)}: run `hrl-teach experiment all` to the end first")
+            sys.exit(f"{source} lacks {', '.join(missing)}: run `{command}` to the end first")
         dest = args.dest / name
         dest.mkdir(parents=True, exist_ok=True)
         for file in FILES:
@@ -83,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
             "condition_minutes": {  # where the time went; 0 for a condition read from another folder
                 c.name: round(training_seconds(c) / 60, 1) for c in sorted(source.iterdir()) if c.is_dir()
             },
-            "command": "hrl-teach experiment all",
+            "command": command,
         }
         if walls:
             about["command_wall_minutes"] = round(sum(parts), 1)

@@ -108,3 +108,26 @@ def test_a_run_stopped_and_resumed_reports_the_sum_of_its_commands(tmp_path):
         script.main([*argv[:-1], str(tmp_path / "stopped.out")])
     with pytest.raises(SystemExit, match="--stopped-minutes needs the --log"):
         script.main([*argv[:-2], "--stopped-minutes", "5"])
+
+
+def test_a_preset_run_is_read_from_its_own_folder_and_names_its_command(tmp_path):
+    """``--preset fairis`` copies ``<experiment>-paper-fairis/`` (what ``experiment N --preset fairis`` writes), and
+    about.json and the README line name that command; a default run's folder beside it is not what is copied."""
+    committed = ROOT / "chapters" / "full_size" / "exp2_critic_subgoals"
+    results = tmp_path / "results"
+    run = results / "exp2_critic_subgoals-paper-fairis"
+    shutil.copytree(committed, run, ignore=shutil.ignore_patterns("about.json"))
+    (run / "every_step-four_rooms").mkdir()
+    (run / "every_step-four_rooms" / "progress.json").write_text('{"steps": 9, "finished": true, "seconds": 60}')
+    log = tmp_path / "fairis.out"
+    log.write_text("Wall time of this command: 12.5 min on 2 workers; ...\n")
+    dest = tmp_path / "full_size_fairis"
+    script = _commit_script()
+    argv = [str(results), "--experiments", "2", "--dest", str(dest), "--log", str(log)]
+    with pytest.raises(SystemExit, match="exp2_critic_subgoals-paper lacks .*run `hrl-teach experiment all`"):
+        script.main(argv)
+    assert script.main([*argv, "--preset", "fairis"]) == 0
+    about = read_full_size(dest / "exp2_critic_subgoals").about
+    assert about["command"] == "hrl-teach experiment 2 --preset fairis" and about["command_wall_minutes"] == 12.5
+    line = readme_claims_block([dest / "exp2_critic_subgoals"]).splitlines()[0]
+    assert line.startswith("Wall time of `hrl-teach experiment 2 --preset fairis`: 12 min on 2 workers")
