@@ -47,6 +47,7 @@ KEEP_VARIABLE = "HRL_TEACH_KEEP_SUBNORMALS"
 """Set to 1 (or true/yes) to compute with IEEE subnormals (slower, the same weights)."""
 
 _depth = threading.local()
+_FLT_MIN = np.finfo(np.float32).tiny  # the smallest normal float32
 F = TypeVar("F", bound=Callable)
 
 
@@ -57,7 +58,7 @@ def keeps_subnormals() -> bool:
 
 def flushing_now() -> bool:
     """Whether this thread flushes float32 subnormals now (half of ``FLT_MIN`` computes to zero)."""
-    return bool(np.float32(1.1754944e-38) * np.float32(0.5) == 0.0)
+    return bool(_FLT_MIN * np.float32(0.5) == 0.0)
 
 
 @contextmanager

@@ -22,14 +22,14 @@ import json
 import re
 import shutil
 import sys
+from dataclasses import replace
 from pathlib import Path
 
-from hrl_teach.deep.oc_config import PRESETS as CONFIG_PRESETS
+from hrl_teach.experiments.base import Scale, default_results_dir
 from hrl_teach.experiments.engine import training_seconds, untimed_tasks
 from hrl_teach.experiments.measured import FILES
 from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
-
-PRESETS = tuple(name for name in CONFIG_PRESETS if name != "paper")  # "paper" is the default run
+from hrl_teach.experiments.presets import EXPERIMENT_PRESETS
 
 ROOT = Path(__file__).resolve().parent.parent
 WALL = re.compile(r"Wall time of this command: (?P<minutes>[\d.]+) min on (?P<workers>\d+) worker")
@@ -56,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--dest", type=Path, default=ROOT / "chapters" / "full_size")
     parser.add_argument("--experiments", type=int, nargs="+", choices=sorted(EXPERIMENTS), help="default: all")
-    parser.add_argument("--preset", choices=PRESETS, help="the run's preset (default: none, today's defaults)")
+    parser.add_argument("--preset", choices=EXPERIMENT_PRESETS, default="default", help="the run's preset")
     args = parser.parse_args(argv)
     walls = []
     for log in args.log:
@@ -69,10 +69,12 @@ def main(argv: list[str] | None = None) -> int:
     if len({int(w["workers"]) for w in walls}) > 1:
         sys.exit(f"the logs' commands ran on different numbers of workers: {', '.join(str(p) for p in args.log)}")
     parts = list(args.stopped_minutes) + [float(w["minutes"]) for w in walls]  # a stopped one came first
+    scale = replace(Scale.paper(), preset=args.preset)
     for number in args.experiments or sorted(EXPERIMENTS):
         name = get_experiment(number).NAME
-        source = args.results / (f"{name}-paper-{args.preset}" if args.preset else f"{name}-paper")
-        command = f"hrl-teach experiment {number} --preset {args.preset}" if args.preset else "hrl-teach experiment all"
+        source = default_results_dir(name, scale, args.results)
+        default = args.preset == "default"
+        command = "hrl-teach experiment all" if default else f"hrl-teach experiment {number} --preset {args.preset}"
         missing = [f for f in FILES if not (source / f).is_file()]
         if missing:
             sys.exit(f"{source} lacks {', '.join(missing)}: run `{command}` to the end first")
