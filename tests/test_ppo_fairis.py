@@ -17,6 +17,7 @@ from hrl_teach.deep.ppo import (
     PPOLosses,
     PPOTrainer,
     _agent_generators,
+    _Minibatch,
     evaluate,
     ppo_preset,
 )
@@ -362,6 +363,40 @@ def test_windowed_memory_stores_the_values_seen_when_acting():
     with torch.no_grad():
         v = trainer.net.value(torch.from_numpy(trainer.buffer.obs))[0].numpy()
     np.testing.assert_allclose(trainer.buffer.values[0], v, rtol=1e-5, atol=1e-6)
+
+
+def test_a_minibatch_of_repeated_windows_steps_as_if_every_row_ran_through_the_networks():
+    """Overlapping windows repeat positions; the networks run once per distinct one and their outputs are repeated.
+
+    The step must equal the one on the repeated rows themselves (up to float32 rounding), for the repeats
+    change the loss's weights: a minibatch that dropped them, or mapped rows to the wrong observations, differs.
+    """
+    trainer = PPOTrainer(replace(TINY_FAIRIS, seed=5))
+    rng = np.random.default_rng(0)
+    obs = torch.from_numpy(rng.random((6, trainer.net.actor.layers[0].weights[0].shape[0]), dtype=np.float32))
+    positions = np.array([0, 1, 2, 3, 1, 2, 3, 4, 5, 3, 4, 5, 5])  # three windows that overlap, and a repeat
+    actions = torch.from_numpy(rng.integers(0, 8, 13)).unsqueeze(0)
+    logp_old = torch.full((1, 13), math.log(1 / 8))
+    advantages = torch.from_numpy(rng.normal(size=(1, 13)).astype(np.float32))
+    returns = torch.from_numpy(rng.normal(size=(1, 13)).astype(np.float32))
+    distinct, rows = np.unique(positions, return_inverse=True)
+    repeated = _Minibatch(obs[positions], actions, logp_old, advantages, returns)
+    deduplicated = _Minibatch(obs[distinct], actions, logp_old, advantages, returns, torch.from_numpy(rows))
+    dropped = _Minibatch(
+        obs[distinct], actions[:, distinct], logp_old[:, distinct], advantages[:, distinct], returns[:, distinct]
+    )
+    before = [p.detach().clone() for p in trainer.net.parameters()]
+    after = {}
+    for name, mb in (("repeated", repeated), ("deduplicated", deduplicated), ("dropped", dropped)):
+        twin = copy.deepcopy(trainer)
+        stats = twin._minibatch_step([mb])[0]
+        after[name] = ([p.detach().clone() for p in twin.net.parameters()], stats)
+    for a, b in zip(after["repeated"][0], after["deduplicated"][0], strict=True):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
+    torch.testing.assert_close(after["repeated"][1], after["deduplicated"][1], rtol=1e-5, atol=1e-6)
+    moved = sum(float((a - b).abs().max()) for a, b in zip(after["repeated"][0], before, strict=True))
+    off = sum(float((a - b).abs().max()) for a, b in zip(after["dropped"][0], after["repeated"][0], strict=True))
+    assert moved > 1e-3 and off > 1e-5  # the step moved the weights, and the repeats' weights matter
 
 
 def test_fairis_agent_alone_and_in_a_batch_agree():

@@ -267,13 +267,18 @@ def _explained_variance(values: torch.Tensor, returns: torch.Tensor) -> torch.Te
 
 
 class _Minibatch(NamedTuple):
-    """One agent's minibatch: ``obs`` ``(B, D)``; ``actions``, ``logp_old``, ``advantages``, ``returns`` ``(1, B)``."""
+    """One agent's minibatch: ``obs`` ``(B, D)``; ``actions``, ``logp_old``, ``advantages``, ``returns`` ``(1, B)``.
+
+    With ``rows`` (``(B,)`` int64) the minibatch repeats observations: ``obs`` holds the ``U`` distinct ones
+    ``(U, D)`` and row b of the minibatch is ``obs[rows[b]]``; the networks then run on ``U`` rows, not ``B``.
+    """
 
     obs: torch.Tensor
     actions: torch.Tensor
     logp_old: torch.Tensor
     advantages: torch.Tensor
     returns: torch.Tensor
+    rows: torch.Tensor | None = None
 
 
 def _mean_statistics(per_agent: list[list[torch.Tensor]]) -> torch.Tensor:
@@ -593,9 +598,11 @@ class PPOTrainer:
             if mb is None:
                 terms.append(None)
                 continue
-            logits = self.net.agent_logits(k, mb.obs).unsqueeze(0)  # (1, B, A)
+            logits, values = self.net.agent_logits(k, mb.obs), self.net.agent_value(k, mb.obs)
+            if mb.rows is not None:  # the networks ran on the distinct observations; repeat their outputs
+                logits, values = logits[mb.rows], values[mb.rows]
+            logits, values = logits.unsqueeze(0), values.unsqueeze(0)  # (1, B, A), (1, B)
             logp = torch.log_softmax(logits, dim=-1).gather(-1, mb.actions.unsqueeze(-1)).squeeze(-1)
-            values = self.net.agent_value(k, mb.obs).unsqueeze(0)  # (1, B)
             policy_loss = self.losses.policy(logp, mb.logp_old, mb.advantages, self._clip[k : k + 1])  # (1,)
             v_loss = self.losses.value(values, mb.returns)
             entropy = categorical_entropy(logits)
@@ -658,13 +665,22 @@ class PPOTrainer:
                     if j >= len(b) or len(b[j]) == 0:
                         minibatches.append(None)
                         continue
+                    # Windows overlap, so a minibatch repeats positions: the networks run once per distinct
+                    # position and their outputs are repeated (the same loss and gradient, a fraction of the
+                    # arithmetic: about 45 distinct positions for some 200 rows late in training).
+                    distinct, rows = np.unique(np.asarray(b[j], dtype=np.int64), return_inverse=True)
                     idx = self._to_device(torch.from_numpy(np.asarray(b[j], dtype=np.int64)))
                     mb_advantages = advantages[:, idx]
                     if cfg.normalize_advantage:
                         mb_advantages = self.losses.normalize(mb_advantages)
                     minibatches.append(
                         _Minibatch(
-                            m["obs"][0, idx], m["actions"][:, idx], m["logp"][:, idx], mb_advantages, returns[:, idx]
+                            m["obs"][0, self._to_device(torch.from_numpy(distinct))],
+                            m["actions"][:, idx],
+                            m["logp"][:, idx],
+                            mb_advantages,
+                            returns[:, idx],
+                            self._to_device(torch.from_numpy(rows.astype(np.int64))),
                         )
                     )
                 for k, row in enumerate(self._minibatch_step(minibatches)):
