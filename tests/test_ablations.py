@@ -296,6 +296,14 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
     assert summary[("shortest path (ours)", "learned")].tolist() == paths.loc["learned"].round(1).tolist()
     with pytest.raises(KeyError, match="0 claims lines"):
         measured.claim("fairis", "shortest path (steps)")
+    # a row trained on another machine: ablation.json names every row's machines, not only the first row's
+    env_file = out / "oc_counting" / "environment.json"
+    env = json.loads(env_file.read_text())
+    env["runs"] = [{**run, "cpu": "Another CPU"} for run in env["runs"]]
+    env_file.write_text(json.dumps(env))
+    run_ablation("exp2", base, out, rows=["default", "oc_counting"], progress=False)  # read back, not retrained
+    machines = json.loads((out / "ablation.json").read_text())["machines"]
+    assert len(machines) == 2 and any(m.startswith("Another CPU, ") for m in machines)
     with pytest.raises(UserError, match="cannot read the ablation"):
         read_ablation(tmp_path / "missing")
     (committed / "y.csv").write_text("a,b\n1,2\n")

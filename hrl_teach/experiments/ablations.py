@@ -307,7 +307,7 @@ def run_ablation(
         "written": datetime.date.today().isoformat(),
         "scale": {"seeds": list(base.seeds), "step_cap": base.step_cap, "mazes": _trained_mazes(results)},
         "trained": {row: _last_trained(out / row) for row in chosen},
-        "machines": _machines(out / chosen[0]) if chosen else [],
+        "machines": sorted({line for row in chosen for line in _machines(out / row)}),
     }
     (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
