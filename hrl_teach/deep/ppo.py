@@ -668,8 +668,9 @@ class PPOTrainer:
                     # Windows overlap, so a minibatch repeats positions: the networks run once per distinct
                     # position and their outputs are repeated (the same loss and gradient, a fraction of the
                     # arithmetic: about 45 distinct positions for some 200 rows late in training).
-                    distinct, rows = np.unique(np.asarray(b[j], dtype=np.int64), return_inverse=True)
-                    idx = self._to_device(torch.from_numpy(np.asarray(b[j], dtype=np.int64)))
+                    positions = np.asarray(b[j], dtype=np.int64)
+                    distinct, rows = np.unique(positions, return_inverse=True)
+                    idx = self._to_device(torch.from_numpy(positions))
                     mb_advantages = advantages[:, idx]
                     if cfg.normalize_advantage:
                         mb_advantages = self.losses.normalize(mb_advantages)
@@ -680,7 +681,7 @@ class PPOTrainer:
                             m["logp"][:, idx],
                             mb_advantages,
                             returns[:, idx],
-                            self._to_device(torch.from_numpy(rows.astype(np.int64))),
+                            self._to_device(torch.from_numpy(rows.astype(np.int64, copy=False))),
                         )
                     )
                 for k, row in enumerate(self._minibatch_step(minibatches)):

@@ -12,7 +12,8 @@ and updates every few steps (``PPOConfig.n_steps = 5``) on **windows** of it:
    (:func:`window_starts`; L = 20 steps, R = 10 windows);
 3. every epoch shuffles the starts and cuts them into minibatches of ``batch_size`` starts;
    a minibatch is the concatenation of the windows ``[s, min(s + L, n))`` of its starts
-   (:func:`window_minibatches`). Windows may overlap and repeat transitions. With 32 starts per
+   (:func:`window_minibatches`). Windows may overlap and repeat transitions (the trainer runs its
+   networks once per distinct position and repeats the outputs: the same loss). With 32 starts per
    minibatch and a memory of at most ~80 transitions there is one minibatch: each of the 4
    epochs is one full-batch step;
 4. after the update only the last ``C`` episode endings are kept, each with the ``S − 1``
