@@ -9,8 +9,9 @@ runs one experiment (restricted to the mazes or ξ the disagreement concerns) on
 
 * ``default``: today's settings (the paper's text);
 * one row per relevant group, that group alone;
-* ``fairis``: all of them (the authors' setup), and, where the authors' PPO update (about 37×
-  our arithmetic per step) does not fit the machine, ``fairis-but-ppo_update`` beside it;
+* ``fairis``: all of them (the authors' setup), and, where the authors' PPO update is in play (about 8× our
+  arithmetic per step, 37× as the authors wrote it: ``benchmarks/README_ppo.md``), ``fairis-but-ppo_update``
+  beside it;
 
 and tabulates, per row, each claim's numbers, p-value and verdict. All rows train as one pool of
 tasks (:func:`~hrl_teach.experiments.base.run_experiments`); conditions that are the same in two
@@ -97,7 +98,7 @@ GROUP_WORDS: dict[str, str] = {
 }
 
 EXPENSIVE = ("ppo_update",)
-"""Groups whose cost per step is far above the defaults' (``ppo_update``: about 37× the matrix arithmetic)."""
+"""Groups whose cost per step is far above the defaults' (``ppo_update``: about 8× the matrix arithmetic)."""
 
 
 def group_switches(group: str, scale: Scale) -> tuple[tuple[str, Any], ...]:
