@@ -609,10 +609,12 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
 
     matplotlib.use("Agg")
 
+    from hrl_teach.envs.mazes import resolve_maze
     from hrl_teach.experiments.ablations import (
         ABLATIONS,
         ablation_folder,
         ablation_rows,
+        check_rows,
         get_ablation,
         row_words,
         run_ablation,
@@ -631,6 +633,8 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
                 raise ValueError(
                     f"--mazes is for experiment 1's ablations; {ablation.name} runs experiment {ablation.experiment}"
                 )
+            for maze in args.mazes:  # an unknown name or a bad file: its one-line error, before anything runs
+                resolve_maze(maze)
             ablation = replace(ablation, mazes=tuple(args.mazes))
         if args.xis is not None and ablation.experiment != 4:
             raise ValueError(
@@ -643,6 +647,7 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
         spec = EngineSpec(args.engine, args.workers, args.address)
         rows = ablation_rows(ablation, scale)
         chosen = args.rows or list(rows)
+        check_rows(ablation, list(rows), chosen)
     except (TypeError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -183,6 +183,12 @@ def test_cli_ablation_lists_rows_and_refuses_unknown_ones(capsys):
     assert "has no row 'nope'" in capsys.readouterr().err
     assert main(["ablation", "exp9"]) == 2
     assert "unknown ablation 'exp9'" in capsys.readouterr().err
+    # with --mazes the ablation is a variant of its own: the error still names it by name, and a dry run refuses too
+    assert main(["ablation", "exp1-four-rooms", "--mazes", "four_rooms", "--rows", "nope", "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert "ablation exp1-four-rooms has no row 'nope'; its rows are default," in err and "Ablation(" not in err
+    assert main(["ablation", "exp1-four-rooms", "--mazes", "nowhere", "--dry-run"]) == 2
+    assert "unknown maze 'nowhere'" in capsys.readouterr().err
 
 
 def test_a_scale_moves_experiments_2_and_4_to_another_maze_and_their_claims_say_so():

@@ -267,9 +267,7 @@ def run_ablation(
     out = Path(out_dir) if out_dir is not None else ablation_folder(ablation, base)
     all_rows = ablation_rows(ablation, base)
     chosen = list(all_rows) if rows is None else list(rows)
-    unknown = [r for r in chosen if r not in all_rows]
-    if unknown:
-        raise UserError(f"ablation {name} has no row {unknown[0]!r}; its rows are {', '.join(all_rows)}")
+    check_rows(ablation, all_rows, chosen)
     module = get_experiment(ablation.experiment)
     jobs = [ExperimentJob(module, all_rows[r], out / r) for r in chosen]
     results = run_experiments(jobs, progress=progress)
@@ -312,6 +310,13 @@ def run_ablation(
     }
     (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
+
+
+def check_rows(ablation: Ablation, all_rows: Sequence[str], chosen: Sequence[str]) -> None:
+    """Refuse (:class:`UserError`) a chosen row that is not one of the ablation's ``all_rows``."""
+    unknown = [r for r in chosen if r not in all_rows]
+    if unknown:
+        raise UserError(f"ablation {ablation.name} has no row {unknown[0]!r}; its rows are {', '.join(all_rows)}")
 
 
 def _last_trained(folder: Path) -> str | None:
