@@ -11,6 +11,9 @@ Each test returns one tidy row (a dict); :func:`claims_table` stacks the rows.
   (which pairs of ξ differ), and the **smallest effect our runs can detect at 80 % power**
   (statsmodels' TTestIndPower / FTestAnovaPower): Cohen's d for two groups, Cohen's f for
   an ANOVA, beside the effect we observed.
+* **Runs stopped at a step cap** (:func:`with_capped_runs`): a capped convergence time is only a
+  lower bound, so where some runs were capped the verdict rests on a **log-rank test** (statsmodels'
+  ``survdiff``), which treats them as right-censored; the paper's test on the times stays beside it.
 
 The verdict (:class:`~hrl_teach.verdict.Verdict`) compares the paper's test with ours: the
 direction (sign of x̄_a − x̄_b against the paper's means) and the significance (p < α on both
@@ -37,6 +40,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 from scipy import stats as sps
+from statsmodels.duration.survfunc import survdiff
 from statsmodels.stats.multicomp import pairwise_tukeyhsd
 from statsmodels.stats.oneway import anova_oneway
 from statsmodels.stats.power import FTestAnovaPower, TTestIndPower
@@ -45,18 +49,23 @@ from statsmodels.stats.weightstats import DescrStatsW, ttest_ind
 from hrl_teach.verdict import Verdict
 
 __all__ = [
+    "NO_CONVERGENCE",
     "POWER",
     "bootstrap_difference",
     "claims_table",
     "detectable_d",
     "detectable_f",
     "judging_words",
+    "log_rank",
     "mann_whitney",
     "mean_ci",
     "one_way_anova",
     "t_test",
     "tukey_hsd",
 ]
+
+#: The reason of a convergence-time claim on which every agent stopped at its step cap (:func:`with_capped_runs`).
+NO_CONVERGENCE = "inconclusive (no agent converged: every one stopped at the step cap)"
 
 #: The power at which :func:`detectable_effect` sizes the smallest effect our runs can detect.
 POWER = 0.8
@@ -88,6 +97,8 @@ _COLUMNS = [
     "verdict",
     "reason",
     "dropped",
+    "capped",
+    "times_p",
 ]
 
 
@@ -228,6 +239,90 @@ def mann_whitney(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, 
         method, how = "asymptotic", "normal approximation (ties, too many splits)"
     result = sps.mannwhitneyu(x, y, alternative="two-sided", method=method)
     return float(result.statistic), float(min(1.0, result.pvalue)), how
+
+
+def log_rank(times: Sequence[float], reached: Sequence[bool], groups: Sequence[Any]) -> tuple[float, float]:
+    """(χ², p) of the log-rank test that every group's time to the event has the same distribution.
+
+    χ² = (O − E)ᵀ V⁻¹ (O − E): at each event time the events O_g each group had against the E_g its
+    share of those still at risk predicts, summed over the times, with k − 1 degrees of freedom
+    (``statsmodels.duration.survfunc.survdiff``; asymptotic, so somewhat liberal with 3 runs a group).
+    A time whose ``reached`` is False is right-censored: the event had not happened by then (an agent
+    stopped at its step cap). Valid when the censoring differs between groups (PPO's cap twice OC's).
+    (nan, nan) with fewer than 2 groups or no event at all.
+    """
+    t = _as_sample(times, "times")
+    events = np.asarray(reached, dtype=bool)
+    labels = np.asarray(groups, dtype=object)
+    if events.shape != t.shape or labels.shape != t.shape:
+        raise ValueError(
+            f"times, reached and groups must have one entry per run, got {t.size}, {events.size} and {labels.size}"
+        )
+    if not np.isfinite(t).all():
+        raise ValueError("times must be finite: a run that never reached the event is censored at its last time")
+    codes, _ = pd.factorize(labels)
+    if np.unique(codes).size < 2 or not events.any():
+        return math.nan, math.nan
+    chi2, p = survdiff(t, events.astype(int), codes)
+    return float(chi2), float(p)
+
+
+def with_capped_runs(
+    row: Mapping[str, Any], times: Sequence[float], reached: Sequence[bool], groups: Sequence[Any], alpha: float = 0.05
+) -> dict:
+    """A time-to-convergence row of :func:`t_test` or :func:`one_way_anova`, judged again for runs stopped at a cap.
+
+    A capped run's time is only a lower bound of its convergence time, so a t-test or ANOVA on it measures
+    the cap. Every row gains ``capped`` (how many runs were capped). With none, the row is unchanged. With
+    all, it is INCONCLUSIVE. Otherwise the paper's test is kept in ``times_p`` and the verdict's ``p_value``
+    is the :func:`log_rank` test's, which counts a capped time as "not converged by then"; a two-group
+    direction stands only when the group with the smaller mean has no capped run (the other group's true
+    mean can only be larger), else a claimed difference is INCONCLUSIVE: its direction is unknown.
+    """
+    alpha = _check_alpha(alpha)
+    out = dict(row)
+    events = np.asarray(reached, dtype=bool)
+    labels = np.asarray(groups, dtype=object)
+    capped = int((~events).sum())
+    out["capped"] = capped
+    out["times_p"] = math.nan
+    no_test = row.get("p_value") is None or math.isnan(float(row.get("p_value", math.nan)))
+    if capped == 0 or (no_test and events.any()):  # nothing capped, or no test to redo (fewer than 2 runs, ...)
+        return out
+    if not events.any():
+        out.update(
+            verdict=Verdict.INCONCLUSIVE,
+            reason=NO_CONVERGENCE,
+            direction_agrees=None,
+            significance_agrees=None,
+        )
+        return out
+    _, p = log_rank(times, events, labels)
+    paper_p = row.get("paper_p")
+    paper_p = None if paper_p is None or (isinstance(paper_p, float) and math.isnan(paper_p)) else float(paper_p)
+    two_groups = row.get("test") != "one-way ANOVA"
+    direction = row.get("direction_agrees") if two_groups else None
+    if direction is not None:
+        t = np.asarray(times, dtype=float)
+        codes, _ = pd.factorize(labels)
+        lower = min(np.unique(codes), key=lambda c: t[codes == c].mean())
+        if (~events[codes == lower]).any():
+            direction = None
+    significance = _significance(p, paper_p, alpha)
+    words = f"log-rank p, {capped} of {events.size} agents capped"
+    out.update(
+        test=f"log-rank ({capped} capped)", times_p=row.get("p_value"), p_value=p, significance_agrees=significance
+    )
+    paper_found_difference = paper_p is not None and paper_p < alpha
+    if two_groups and paper_found_difference and direction is None:
+        reason = "inconclusive (direction unknown: the group that looks faster has capped agents, whose times are "
+        out.update(verdict=Verdict.INCONCLUSIVE, direction_agrees=None, reason=reason + f"lower bounds; {words})")
+        return out
+    verdict, reason = _verdict(direction, significance, p, alpha, paper_p if two_groups else None)
+    effect, detectable = row.get("effect", math.nan), row.get("detectable_effect", math.nan)
+    verdict, reason = _judge_power(verdict, reason, effect, detectable, "d" if two_groups else "f")
+    out.update(verdict=verdict, reason=f"{reason} ({words})", direction_agrees=direction)
+    return out
 
 
 def bootstrap_difference(
@@ -498,7 +593,7 @@ def claims_table(rows: list[dict]) -> pd.DataFrame:
     Columns come in a fixed order (claim, metric, test, groups, n, paper, ours, paper_p, p_value,
     statistic, df, welch_p, mann_whitney_u, mann_whitney_p, diff_low, diff_high, effect,
     detectable_effect, detectable_difference, tukey, direction_agrees, significance_agrees,
-    verdict, reason, dropped); any extra keys follow,
+    verdict, reason, dropped, capped, times_p: :func:`with_capped_runs`); any extra keys follow,
     and a column missing from a row is filled with NaN. An empty list gives an empty table with
     those columns.
     """
@@ -509,6 +604,8 @@ def claims_table(rows: list[dict]) -> pd.DataFrame:
                 f"rows[{i}] is a {type(row).__name__}, not a dict; pass the rows that t_test / one_way_anova return"
             )
     df = pd.DataFrame([dict(r) for r in rows])
+    if "capped" in df:  # a count, missing on the claims that are not convergence times
+        df["capped"] = df["capped"].astype("Int64")
     extra = [c for c in df.columns if c not in _COLUMNS]
     return df.reindex(columns=_COLUMNS + extra)
 

@@ -12,9 +12,9 @@ from hrl_teach.experiments import exp1_ppo_vs_oc as exp1
 from hrl_teach.experiments import exp2_critic_subgoals as exp2
 from hrl_teach.experiments import exp3_handset_subgoals as exp3
 from hrl_teach.experiments import exp4_termination_sweep as exp4
-from hrl_teach.experiments.base import NO_CONVERGENCE, Condition, Scale, run_conditions
+from hrl_teach.experiments.base import Condition, Scale, run_conditions
 from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
-from hrl_teach.stats import detectable_d
+from hrl_teach.stats import NO_CONVERGENCE, detectable_d
 from hrl_teach.verdict import Verdict
 
 TINY = Scale(

@@ -11,17 +11,20 @@ import pytest
 from scipy import stats as sps
 
 from hrl_teach.stats import (
+    NO_CONVERGENCE,
     POWER,
     bootstrap_difference,
     claims_table,
     detectable_d,
     detectable_f,
     judging_words,
+    log_rank,
     mann_whitney,
     mean_ci,
     one_way_anova,
     t_test,
     tukey_hsd,
+    with_capped_runs,
 )
 from hrl_teach.verdict import Verdict
 
@@ -448,6 +451,8 @@ def test_claims_table_column_order():
         "verdict",
         "reason",
         "dropped",
+        "capped",
+        "times_p",
         "note",
     ]
     assert list(table["claim"]) == ["exp1", "exp4"]
@@ -497,3 +502,72 @@ def test_mean_ci_known_data():
 def test_bad_input_raises_clear_value_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# --------------------------------------------------------------------------- capped runs: the log-rank test
+
+
+def test_log_rank_by_hand():
+    """A: events at 1 and 3; B: an event at 2, censored at 4. At t = 1, 2, 3 the risk sets are (2, 2), (1, 2),
+    (1, 1): E_A = 1/2 + 1/3 + 1/2 = 4/3 against O_A = 2, V = 1/4 + 2/9 + 1/4 = 13/18, χ² = (2/3)² / V = 8/13."""
+    chi2, p = log_rank([1, 3, 2, 4], [True, True, True, False], ["A", "A", "B", "B"])
+    assert chi2 == pytest.approx(8 / 13, rel=1e-12)
+    assert p == pytest.approx(sps.chi2.sf(8 / 13, 1), rel=1e-12)
+    assert math.isnan(log_rank([1, 2], [False, False], ["A", "B"])[1])  # no event at all
+    with pytest.raises(ValueError, match="one entry per run"):
+        log_rank([1, 2, 3], [True, True], ["A", "B", "C"])
+
+
+def test_log_rank_three_groups_has_two_degrees_of_freedom():
+    times = np.arange(1.0, 10.0)
+    reached = np.array([1, 1, 1, 1, 1, 1, 0, 0, 0], dtype=bool)
+    chi2, p = log_rank(times, reached, np.repeat([0.0, 0.05, 0.1], 3))
+    assert p == pytest.approx(sps.chi2.sf(chi2, 2), rel=1e-12)
+
+
+def _capped_pair(a, b, reached, paper_means=(2.0, 1.0), paper_p=0.01):
+    row = t_test(a, b, claim="c", metric="convergence time (steps)", labels=("a", "b"), paper_means=paper_means,
+                 paper_p=paper_p)  # fmt: skip
+    return row, with_capped_runs(row, np.concatenate([a, b]), reached, ["a"] * len(a) + ["b"] * len(b))
+
+
+def test_capped_runs_are_judged_by_the_log_rank_test():
+    # a stopped at its cap of 60,000 (its times are the cap plus an overshoot); every b converged before.
+    a, b = np.array([60_010.0, 60_020.0, 60_030.0]), np.array([20_000.0, 30_000.0, 35_000.0])
+    reached = np.array([False] * 3 + [True] * 3)
+    row, judged = _capped_pair(a, b, reached)
+    assert row["p_value"] < 0.01  # the t-test on the capped times: "significant" on the cap's overshoot
+    assert judged["p_value"] == pytest.approx(log_rank(np.concatenate([a, b]), reached, [0] * 3 + [1] * 3)[1])
+    assert judged["p_value"] > 0.01 and judged["times_p"] == row["p_value"]
+    assert judged["test"] == "log-rank (3 capped)" and judged["capped"] == 3
+    assert judged["verdict"] is Verdict.AGREES and "log-rank p, 3 of 6 agents capped" in judged["reason"]
+
+
+def test_capped_runs_in_the_faster_looking_group_leave_the_direction_unknown():
+    # a's mean is the smaller, but one of a's runs stopped at the cap: its true time may be far larger.
+    a, b = np.array([5_000.0, 6_000.0, 50_010.0]), np.array([30_000.0, 31_000.0, 32_000.0])
+    reached = np.array([True, True, False, True, True, True])
+    row, judged = _capped_pair(a, b, reached, paper_means=(1.0, 2.0))
+    assert row["direction_agrees"] is True
+    assert judged["verdict"] is Verdict.INCONCLUSIVE and "direction unknown" in judged["reason"]
+    assert judged["direction_agrees"] is None
+
+
+def test_capped_runs_without_a_capped_run_or_with_all_capped():
+    a, b = np.array([3.0, 4.0, 5.0]), np.array([1.0, 2.0, 2.5])
+    row, judged = _capped_pair(a, b, np.ones(6, dtype=bool))
+    assert judged["capped"] == 0 and math.isnan(judged["times_p"])
+    assert {k: v for k, v in judged.items() if k not in ("capped", "times_p")} == row
+    _, judged = _capped_pair(a, b, np.zeros(6, dtype=bool))
+    assert judged["verdict"] is Verdict.INCONCLUSIVE and judged["reason"] == NO_CONVERGENCE
+
+
+def test_capped_runs_over_many_groups_replace_the_anova():
+    xi = np.repeat([0.0, 0.05, 0.1], 3)
+    times = np.array([100.0, 120.0, 130.0, 300.0, 320.0, 500.5, 500.1, 500.2, 500.3])
+    reached = np.array([True] * 5 + [False] * 4)
+    row = one_way_anova(times, xi, claim="c", metric="convergence time (steps)", paper_p=1e-6)
+    judged = with_capped_runs(row, times, reached, xi)
+    assert judged["p_value"] == pytest.approx(log_rank(times, reached, xi)[1]) and judged["times_p"] == row["p_value"]
+    assert judged["verdict"] is (Verdict.AGREES if judged["p_value"] < 0.05 else Verdict.DIFFERS)
+    assert judged["direction_agrees"] is None

@@ -47,6 +47,7 @@ __all__ = [
     "ablation_rows",
     "get_ablation",
     "read_ablation",
+    "retabulate",
     "row_words",
     "run_ablation",
 ]
@@ -271,26 +272,13 @@ def run_ablation(
     module = get_experiment(ablation.experiment)
     jobs = [ExperimentJob(module, all_rows[r], out / r) for r in chosen]
     results = run_experiments(jobs, progress=progress)
-    lines = []
-    for row, job, result in zip(chosen, jobs, results, strict=True):
-        for claim in _select_claims(result.claims, ablation.claims).itertuples(index=False):
-            lines.append(
-                {
-                    "row": row,
-                    "switches": row_words(row),
-                    "claim": claim.claim,
-                    "metric": claim.metric,
-                    "paper": claim.paper,
-                    "ours": claim.ours,
-                    "p_value": claim.p_value,
-                    "paper_p": claim.paper_p,
-                    "verdict": claim.verdict.symbol,
-                    "reason": claim.reason,
-                    "seeds": len(job.scale.seeds),
-                    "step_cap": job.scale.step_cap,
-                }
-            )
-    table = pd.DataFrame(lines)
+    table = pd.DataFrame(
+        [
+            line
+            for row, job, result in zip(chosen, jobs, results, strict=True)
+            for line in _table_lines(ablation, row, result.claims, len(job.scale.seeds), job.scale.step_cap)
+        ]
+    )
     out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "ablation.csv", index=False)
     for name in ("paper_table", "agents"):  # every row's table, stacked under a leading "row" column
@@ -310,6 +298,57 @@ def run_ablation(
     }
     (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
+
+
+def _table_lines(ablation: Ablation, row: str, claims: pd.DataFrame, seeds: int, step_cap: int) -> list[dict]:
+    """The ablation table's lines of one row: its experiment's claims that the ablation asks about."""
+    return [
+        {
+            "row": row,
+            "switches": row_words(row),
+            "claim": claim.claim,
+            "metric": claim.metric,
+            "paper": claim.paper,
+            "ours": claim.ours,
+            "p_value": claim.p_value,
+            "paper_p": claim.paper_p,
+            "verdict": claim.verdict.symbol,
+            "reason": claim.reason,
+            "seeds": seeds,
+            "step_cap": step_cap,
+        }
+        for claim in _select_claims(claims, ablation.claims).itertuples(index=False)
+    ]
+
+
+def retabulate(stem: str | Path) -> pd.DataFrame:
+    """Judge a measured ablation's agents again with today's tests, without training: ``<stem>.csv`` and ``.md``.
+
+    ``stem`` as in :func:`read_ablation`; its ``-agents.csv`` holds every agent of every row. Each row's claims
+    are recomputed from its agents by the experiment's ``claims`` (what ``run_ablation`` does after training),
+    its seeds and cap kept from the old table. For a change of the statistics (e.g. capped runs and the
+    log-rank test) reaching every committed table.
+    """
+    from hrl_teach.experiments.paper import get_experiment
+
+    measured = read_ablation(stem)
+    if measured.agents.empty:
+        raise UserError(f"{stem}-agents.csv is missing: an ablation is judged again from its agents")
+    ablation = get_ablation(measured.about["ablation"])
+    module = get_experiment(ablation.experiment)
+    old = measured.claims.set_index("row")
+    lines = []
+    for row in measured.about["rows"]:
+        agents = measured.agents[measured.agents["row"] == row].drop(columns="row")
+        if "size" in agents:  # an empty label is read back from CSV as NaN
+            agents = agents.assign(size=agents["size"].astype(object).where(agents["size"].notna(), ""))
+        first = old.loc[[row]].iloc[0]
+        lines += _table_lines(ablation, row, module.claims(agents), int(first.seeds), int(first.step_cap))
+    table = pd.DataFrame(lines)
+    stem = Path(stem)
+    table.to_csv(stem.with_name(stem.name + ".csv"), index=False)
+    stem.with_name(stem.name + ".md").write_text(ablation_markdown(table), encoding="utf-8")
+    return table
 
 
 def check_rows(ablation: Ablation, all_rows: Sequence[str], chosen: Sequence[str]) -> None:

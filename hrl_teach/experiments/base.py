@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
@@ -39,7 +40,6 @@ from hrl_teach.experiments.presets import apply_switches, check_preset, check_sw
 from hrl_teach.experiments.result import Reproduction
 from hrl_teach.figures import save_figure
 from hrl_teach.paths import results_root
-from hrl_teach.verdict import Verdict
 
 __all__ = [
     "Condition",
@@ -272,24 +272,14 @@ def _frames(conditions: Sequence[Condition], trained: Sequence[Any]) -> tuple[pd
     return pd.concat(agents, ignore_index=True), pd.concat(episodes, ignore_index=True)
 
 
-NO_CONVERGENCE = "inconclusive (no agent converged: every one stopped at the step cap)"
+def judged_with_caps(row: dict[str, Any], times: pd.Series, converged: pd.Series, groups: Any) -> dict[str, Any]:
+    """A convergence-time test's row, judged again where agents stopped at the step cap
+    (:func:`hrl_teach.stats.with_capped_runs`): a capped time is only a lower bound, so with some capped
+    the verdict rests on a log-rank test, and with all of them it is inconclusive."""
+    from hrl_teach.stats import with_capped_runs
 
-
-def unless_all_capped(row: dict[str, Any], converged: pd.Series) -> dict[str, Any]:
-    """A convergence-time test's row, marked inconclusive when not one of the agents tested converged.
-
-    Their "convergence times" are then the step cap plus the overshoot of their last episode,
-    and a test on them only measures that noise.
-    """
-    if not bool(pd.Series(converged).astype(bool).any()):
-        row = {
-            **row,
-            "verdict": Verdict.INCONCLUSIVE,
-            "reason": NO_CONVERGENCE,
-            "direction_agrees": None,
-            "significance_agrees": None,
-        }
-    return row
+    flags = pd.Series(converged).astype(bool).to_numpy()
+    return with_capped_runs(row, pd.Series(times).to_numpy(dtype=float), flags, np.asarray(groups, dtype=object))
 
 
 def write_tables(result: Reproduction) -> None:
@@ -357,7 +347,12 @@ def variant_claims(
             ("best_length", "path", "shortest path (steps)"),
         )
     ]
-    rows[0] = unless_all_capped(rows[0], pd.concat([a["converged"], b["converged"]]))
+    rows[0] = judged_with_caps(
+        rows[0],
+        pd.concat([a["convergence_steps"], b["convergence_steps"]]),
+        pd.concat([a["converged"], b["converged"]]),
+        [first] * len(a) + [second] * len(b),
+    )
     return claims_table(rows)
 
 

@@ -25,8 +25,8 @@ from hrl_teach.experiments.base import (
     Reproduction,
     Scale,
     default_scale,
+    judged_with_caps,
     run_experiment,
-    unless_all_capped,
 )
 from hrl_teach.experiments.plots import plot_convergence, title_experiment
 from hrl_teach.stats import claims_table, t_test
@@ -80,9 +80,8 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
     for maze, mine in main.groupby("maze", sort=False):
         paper = PAPER[PAPER.maze == maze].iloc[0]
         ppo, oc = mine[mine.algorithm == "PPO"], mine[mine.algorithm == "OC"]
-        converged = pd.concat([ppo["converged"], oc["converged"]])
         rows.append(
-            unless_all_capped(
+            judged_with_caps(
                 t_test(
                     ppo["convergence_steps"],
                     oc["convergence_steps"],
@@ -94,7 +93,9 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
                     paper_means=(paper.ppo_convergence, paper.oc_convergence),
                     paper_p=paper.p_convergence,
                 ),
-                converged,
+                pd.concat([ppo["convergence_steps"], oc["convergence_steps"]]),
+                pd.concat([ppo["converged"], oc["converged"]]),
+                ["PPO"] * len(ppo) + ["OC"] * len(oc),
             )
         )
         rows.append(

@@ -23,9 +23,9 @@ from hrl_teach.experiments.base import (
     Reproduction,
     Scale,
     default_scale,
+    judged_with_caps,
     on_maze,
     run_experiment,
-    unless_all_capped,
 )
 from hrl_teach.experiments.plots import plot_xi_sweep, title_experiment
 from hrl_teach.stats import claims_table, one_way_anova, tukey_hsd
@@ -82,7 +82,7 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
         for column, key, claim, metric in _METRICS
     ]
     if "converged" in agents.columns:
-        rows[0] = unless_all_capped(rows[0], agents["converged"])
+        rows[0] = judged_with_caps(rows[0], agents["convergence_steps"], agents["converged"], agents["xi"])
     return claims_table(rows)
 
 

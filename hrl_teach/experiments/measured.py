@@ -22,7 +22,7 @@ from hrl_teach.errors import UserError
 from hrl_teach.experiments.ablations import machine_lines, p_text
 from hrl_teach.verdict import Verdict
 
-__all__ = ["FILES", "FullSize", "read_full_size", "readme_claims_block"]
+__all__ = ["FILES", "FullSize", "judge_again", "read_full_size", "readme_claims_block"]
 
 #: The files of an experiment's results folder that are committed (besides the written ``about.json``).
 FILES = ("agents.csv", "claims.csv", "paper_table.csv", "scale.json", "environment.json")
@@ -84,6 +84,23 @@ def read_full_size(folder: str | Path) -> FullSize:
         raise UserError(f"{folder}/claims.csv is not a claims table (no {', '.join(missing)})")
     about["machines"] = machine_lines(runs)
     return FullSize(claims, agents, paper_table, about)
+
+
+def judge_again(folder: str | Path) -> pd.DataFrame:
+    """Recompute a committed run's ``claims.csv`` from its ``agents.csv`` with today's tests (no training).
+
+    The experiment's ``claims`` on the agents, written as :func:`~hrl_teach.experiments.base.write_tables` does;
+    for a change of the statistics (capped runs judged by a log-rank test) to reach the committed tables.
+    """
+    from hrl_teach.experiments.paper import get_experiment
+
+    measured = read_full_size(folder)
+    agents = measured.agents
+    if "size" in agents:  # an empty label is read back from CSV as NaN
+        agents = agents.assign(size=agents["size"].astype(object).where(agents["size"].notna(), ""))
+    claims = get_experiment(measured.experiment).claims(agents)
+    claims.assign(verdict=[v.label for v in claims["verdict"]]).to_csv(Path(folder) / "claims.csv", index=False)
+    return claims
 
 
 def _model_sizes(measured: FullSize) -> list[str]:
