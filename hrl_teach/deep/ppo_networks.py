@@ -289,8 +289,9 @@ def clip_grad_norm_of_agent_(grads: Sequence[torch.Tensor], max_norm: float | to
     """
     norm = torch.linalg.vector_norm(torch.stack([torch.linalg.vector_norm(g) for g in grads]))
     scale = (torch.as_tensor(max_norm, dtype=norm.dtype, device=norm.device) / (norm + 1e-6)).clamp(max=1.0)
-    for g in grads:
-        g.mul_(scale)
+    if bool(scale < 1.0):  # a gradient inside the ball (or max_norm inf): times 1.0 would change no bit; skip it
+        for g in grads:
+            g.mul_(scale)
     return norm
 
 
