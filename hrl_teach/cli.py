@@ -483,13 +483,20 @@ def _scale_from_args(args: argparse.Namespace) -> Any:
         scale = scale.with_runs(args.runs)
     if args.seeds is not None:
         overrides["seeds"] = tuple(args.seeds)
-    if args.step_cap is not None:
-        overrides["step_cap"] = args.step_cap
+    if args.step_cap is not None:  # the user's cap, on every maze
+        overrides.update(step_cap=args.step_cap, four_rooms_step_cap=None)
     if getattr(args, "xis", None) is not None:
         overrides["xis"] = tuple(_distinct(args.xis, "--xis", "ξ"))
     if overrides:
         scale = replace(scale, name=f"{scale.name}-custom", **overrides)
     return replace(scale, preset=getattr(args, "preset", "default"), step_length=getattr(args, "step_length", None))
+
+
+def _rooms_cap(scale: Any, module: Any) -> str:
+    """ ", <N> on four rooms" when the scale caps four rooms otherwise and the experiment trains there."""
+    cap = scale.four_rooms_step_cap
+    trains_there = any(c.configs[0].maze == "four_rooms" for c in module.conditions(scale))
+    return f", {cap:,} on four rooms" if cap is not None and cap != scale.step_cap and trains_there else ""
 
 
 def _print_experiment(number: int, result: Any) -> None:
@@ -568,7 +575,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
             shutil.rmtree(folder)
         print(
             f"Experiment {number}: {EXPERIMENTS[number][1]} ({scale.tag}: {len(scale.seeds)} seeds, "
-            f"cap {scale.step_cap:,} steps) → {folder}",
+            f"cap {scale.step_cap:,} steps{_rooms_cap(scale, module)}) → {folder}",
             flush=True,
         )
         jobs.append(ExperimentJob(module, scale, folder))

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -89,6 +91,30 @@ def test_scale_and_condition_refuse_bad_sizes():
         get_experiment(5)
     assert sorted(EXPERIMENTS) == [1, 2, 3, 4]
     assert get_experiment("4") is exp4
+
+
+def test_the_fast_scale_caps_four_rooms_where_experiment_3_can_converge():
+    """Fast: 60,000 steps on the one-room mazes, 200,000 on four rooms (experiment 3's model-set agents need up to
+    187,692 there); a --step-cap of the user's is the cap on every maze; an ablation has one cap."""
+    import argparse
+
+    from hrl_teach.cli import _scale_from_args
+    from hrl_teach.experiments.ablations import get_ablation
+
+    fast = Scale.fast()
+    assert fast.cap_for("four_rooms") == 200_000 and fast.cap_for("one_room_large_obstacle") == 60_000
+    assert {c.step_cap for cond in fast.configure(exp3.conditions(fast)) for c in cond.configs} == {200_000}
+    assert {c.step_cap for cond in fast.configure(exp2.conditions(fast)) for c in cond.configs} == {60_000}
+    assert {c.step_cap for cond in exp1.conditions(fast) for c in cond.configs} == {60_000}  # small obstacles only
+    fairis = replace(fast, preset="fairis").configure(exp1.conditions(replace(fast, mazes=("four_rooms",))))
+    assert {c.step_cap for cond in fairis for c in cond.configs if isinstance(c, PPOConfig)} == {400_000}  # 2× cap
+    args = argparse.Namespace(fast=True, seeds=None, runs=None, step_cap=30_000)
+    user = _scale_from_args(args)
+    assert user.cap_for("four_rooms") == 30_000 and user.name == "fast-custom"
+    assert get_ablation("exp1-four-rooms").scale(fast).cap_for("four_rooms") == 60_000
+    assert Scale().cap_for("four_rooms") == 500_000
+    with pytest.raises(ValueError, match="four_rooms_step_cap must be a positive integer or None"):
+        Scale(four_rooms_step_cap=0)
 
 
 # --- claims: the statistics say what the data say -----------------------------------------------

@@ -137,8 +137,9 @@ class Ablation:
     """Also a ``default-<n>runs`` row with seeds 0 … n − 1 (experiment 2: the paper's 20)."""
 
     def scale(self, base: Scale) -> Scale:
-        """``base`` restricted to this ablation's mazes / ξ, without PPO's extra model sizes."""
-        changes: dict[str, Any] = {"model_sizes": False}
+        """``base`` restricted to this ablation's mazes / ξ, without PPO's extra model sizes, one cap on every maze
+        (a row's switches, such as PPO's cap, are set from it)."""
+        changes: dict[str, Any] = {"model_sizes": False, "four_rooms_step_cap": None}
         if self.mazes is not None:
             changes["mazes"] = self.mazes
         if self.xis is not None:

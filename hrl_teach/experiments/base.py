@@ -63,6 +63,9 @@ class Scale:
     """One agent per seed in every condition (the paper: 5; experiment 2 averaged 20, see :meth:`with_runs`)."""
     step_cap: int = 500_000
     """Each agent stops here if the authors' rule has not stopped it before (the paper: 500,000)."""
+    four_rooms_step_cap: int | None = None
+    """The cap of the agents on four rooms where it differs from :attr:`step_cap` (None: the same). The fast
+    scale's experiment 3 runs there, where Option-Critic needs 97,000–188,000 steps (seeds 0–2), not 60,000."""
     mazes: tuple[str, ...] = ("one_room_small_obstacles", "one_room_large_obstacle", "four_rooms")
     """Mazes of experiment 1 (the others run on four rooms, as in the paper)."""
     xis: tuple[float, ...] = tuple(round(0.01 * i, 2) for i in range(11))
@@ -94,6 +97,9 @@ class Scale:
             raise ValueError(f"seeds must differ (one agent per seed), got {seeds!r}")
         if isinstance(self.step_cap, bool) or not isinstance(self.step_cap, int) or self.step_cap < 1:
             raise ValueError(f"step_cap must be a positive integer, got {self.step_cap!r}")
+        rooms_cap = self.four_rooms_step_cap
+        if rooms_cap is not None and (isinstance(rooms_cap, bool) or not isinstance(rooms_cap, int) or rooms_cap < 1):
+            raise ValueError(f"four_rooms_step_cap must be a positive integer or None, got {rooms_cap!r}")
         if not self.xis or any(not (isinstance(x, (int, float)) and x >= 0) for x in self.xis):
             raise ValueError(f"xis must be one or more numbers ≥ 0, got {self.xis!r}")
         check_preset(self.preset)
@@ -129,6 +135,12 @@ class Scale:
             parts.append(self.variant)
         return "-".join(parts)
 
+    def cap_for(self, maze: str) -> int:
+        """The step cap of an agent on ``maze``: :attr:`four_rooms_step_cap` on four rooms if set, else the cap."""
+        if maze == "four_rooms" and self.four_rooms_step_cap is not None:
+            return self.four_rooms_step_cap
+        return self.step_cap
+
     def configure(self, conditions: Sequence[Condition]) -> list[Condition]:
         """``conditions`` with every agent's config under this scale's preset and step length (idempotent)."""
         return [
@@ -136,7 +148,7 @@ class Scale:
                 c,
                 configs=tuple(
                     apply_switches(
-                        preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.step_cap),
+                        preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.cap_for(cfg.maze)),
                         self.switches,
                     )
                     for cfg in c.configs
@@ -163,10 +175,12 @@ class Scale:
     @classmethod
     def fast(cls) -> Scale:
         """Minutes on two cores, and verdicts: 3 seeds, a 60,000-step cap; experiment 1 on the small obstacles,
-        experiments 2 and 4 on the large obstacle (converged well inside the cap), three values of ξ."""
+        experiments 2 and 4 on the large obstacle (converged well inside the cap), three values of ξ; experiment 3
+        (four rooms) capped at 200,000, where its model-set agents converge (97,190–187,692 steps)."""
         return cls(
             seeds=(0, 1, 2),
             step_cap=60_000,
+            four_rooms_step_cap=200_000,
             mazes=("one_room_small_obstacles",),
             maze="one_room_large_obstacle",
             xis=(0.0, 0.05, 0.1),
@@ -303,7 +317,7 @@ def variant_conditions(scale: Scale, maze: str, variants: dict[str, dict[str, An
     return [
         Condition(
             f"{variant}-{maze}",
-            [preset("paper", maze=maze, seed=s, step_cap=scale.step_cap, **overrides) for s in scale.seeds],
+            [preset("paper", maze=maze, seed=s, step_cap=scale.cap_for(maze), **overrides) for s in scale.seeds],
             {"variant": variant, "maze": maze},
         )
         for variant, overrides in variants.items()

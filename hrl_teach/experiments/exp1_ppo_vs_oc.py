@@ -57,14 +57,14 @@ def conditions(scale: Scale) -> list[Condition]:
     """Per maze: Option-Critic and PPO (V4), one agent per seed; with ``scale.model_sizes`` PPO V1–V3 on four rooms."""
     out = []
     for maze in scale.mazes:
-        oc = [preset("paper", maze=maze, seed=s, step_cap=scale.step_cap) for s in scale.seeds]
-        ppo = [PPOConfig(maze=maze, seed=s, step_cap=scale.step_cap) for s in scale.seeds]
+        oc = [preset("paper", maze=maze, seed=s, step_cap=scale.cap_for(maze)) for s in scale.seeds]
+        ppo = [PPOConfig(maze=maze, seed=s, step_cap=scale.cap_for(maze)) for s in scale.seeds]
         out.append(Condition(f"oc-{maze}", oc, {"algorithm": "OC", "maze": maze, "size": ""}))
         out.append(Condition(f"ppo-{maze}", ppo, {"algorithm": "PPO", "maze": maze, "size": "V4"}))
     if scale.model_sizes:
         for size in ("V1", "V2", "V3"):
             ppo = [
-                PPOConfig(maze="four_rooms", seed=s, step_cap=scale.step_cap, hidden=MODEL_SIZES[size])
+                PPOConfig(maze="four_rooms", seed=s, step_cap=scale.cap_for("four_rooms"), hidden=MODEL_SIZES[size])
                 for s in scale.seeds
             ]
             out.append(

@@ -70,7 +70,7 @@ def conditions(scale: Scale) -> list[Condition]:
     """One batch: every ξ of ``scale.xis`` × every seed, learned terminations, four rooms."""
     maze = scale.maze or MAZE
     configs = [
-        preset("paper", maze=maze, seed=s, step_cap=scale.step_cap, xi=xi) for xi in scale.xis for s in scale.seeds
+        preset("paper", maze=maze, seed=s, step_cap=scale.cap_for(maze), xi=xi) for xi in scale.xis for s in scale.seeds
     ]
     return [Condition(f"sweep-{maze}", configs, {"maze": maze})]
 

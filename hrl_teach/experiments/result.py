@@ -97,9 +97,13 @@ class Reproduction:
         lines = []
         agents = self.data.get("agents") if isinstance(self.data, dict) else None
         if agents is not None and "converged" in agents.columns and self.scale is not None:
+            rooms_cap = getattr(self.scale, "four_rooms_step_cap", None)
+            on_rooms = "maze" in agents.columns and (agents["maze"] == "four_rooms").any()
+            rooms = f" ({rooms_cap:,} on four rooms)" if rooms_cap and on_rooms else ""
             lines.append(
                 f"{int(agents['converged'].sum())} of {len(agents)} agents met their stopping rule before the cap of "
-                f"{self.scale.step_cap:,} steps ({self.scale.name} scale, {len(self.scale.seeds)} seeds per condition)."
+                f"{self.scale.step_cap:,} steps{rooms} ({self.scale.name} scale, {len(self.scale.seeds)} seeds per "
+                "condition)."
             )
             lines.append("")
         for row in self.claims.to_dict("records"):
