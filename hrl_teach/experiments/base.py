@@ -176,7 +176,8 @@ class Scale:
     def fast(cls) -> Scale:
         """Minutes on two cores, and verdicts: 3 seeds, a 60,000-step cap; experiment 1 on the small obstacles,
         experiments 2 and 4 on the large obstacle (converged well inside the cap), three values of ξ; experiment 3
-        (four rooms) capped at 200,000, where its model-set agents converge (97,190–187,692 steps)."""
+        (four rooms) capped at 200,000, where its model-set agents converge (97,190–187,692 steps). (Experiments 2
+        and 4 on four rooms at that cap: the same verdicts for 2, three "underpowered" ANOVAs for 4; README.)"""
         return cls(
             seeds=(0, 1, 2),
             step_cap=60_000,
