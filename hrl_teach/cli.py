@@ -600,7 +600,7 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
         try:
             run_experiments(jobs, progress=not args.quiet, on_result=report)
         except FileExistsError as exc:
-            print(f"error: {exc}", file=sys.stderr)
+            print(f"error: {exc} (or run the same command with --fresh)", file=sys.stderr)
             return 2
     if len(done) > 1:
         _print_summary(done)
@@ -704,6 +704,8 @@ def _print_plan(numbers: list[int], scale: Any, out: str | None, workers: int) -
         for row in rows:
             if "served_by" in row:
                 state = f"trained once, in {Path(row['served_by']).parent.name}/{Path(row['served_by']).name}"
+            elif row["state"] == "another run":
+                state = "holds another run (other settings): --fresh starts it over"
             elif row["state"] == "started":
                 state = f"started ({row['trained'] / row['step_cap']:.0%} of the cap)" if row["step_cap"] else "started"
             else:

@@ -403,3 +403,25 @@ def test_dry_run_lists_shared_started_and_finished_conditions_and_writes_nothing
     assert rows["hand_set-four_rooms"].endswith("started (50% of the cap)")
     assert "To train: 1 condition, 2 agents, at most 0.1M agent-steps (Option-Critic 0.1M)" in again
     assert sorted(p.relative_to(out) for p in out.rglob("*")) == before  # nothing written
+
+
+def test_dry_run_and_run_name_a_folder_that_holds_another_run(tmp_path, capsys):
+    """A folder trained under other settings (the fast scale's four-rooms cap was 60,000 before 2026-12-21): the dry
+    run says so instead of "finished", and the run refuses it in one line that names --fresh."""
+    from hrl_teach.cli import main
+    from hrl_teach.experiments.runner import _job_description
+
+    out = tmp_path / "results"
+    args = ["experiment", "3", "--seeds", "0", "1", "--step-cap", "60000", "--out", str(out)]
+    hand = out / "exp3_handset_subgoals-paper-custom" / "hand_set-four_rooms"
+    hand.mkdir(parents=True)
+    other = [preset("paper", maze="four_rooms", seed=s, step_cap=50_000, termination="handset") for s in (0, 1)]
+    (hand / "job.json").write_text(json.dumps(_job_description("option_critic", other)))
+    (hand / "progress.json").write_text(json.dumps({"steps": 50_000, "finished": True}))
+    assert main([*args, "--dry-run"]) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line.startswith("  ")}
+    assert rows["hand_set-four_rooms"].endswith("holds another run (other settings): --fresh starts it over")
+    assert rows["model_set-four_rooms"].endswith("new")
+    assert main([*args, "--quiet", "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "hand_set-four_rooms holds another run" in err and "--fresh" in err and "Traceback" not in err

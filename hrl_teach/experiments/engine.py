@@ -705,12 +705,29 @@ def _state(folder: Path, n_agents: int) -> tuple[str, float]:
     return "started", sum(steps) / max(1, planned)
 
 
+def _holds_another_run(folder: Path, configs: Sequence[Any]) -> bool:
+    """Whether ``folder`` (or one of its chunk folders) has a ``job.json`` of other agents than ``configs``: the
+    run would refuse it (``train_resumable``'s "holds another run"). Reads only; an unreadable job.json is left to
+    the run, which says what is wrong with it."""
+    from hrl_teach.experiments.runner import _job_description, _kind_of, _with_new_defaults
+
+    chunks = _saved_plan(folder, len(configs)) if (folder / PLAN_FILE).exists() else None
+    places = [(folder, 0, len(configs))] + [(folder / f"agents-{a}-{b - 1}", a, b) for a, b in chunks or ()]
+    for place, a, b in places:
+        with contextlib.suppress(OSError, ValueError):
+            saved = json.loads((place / "job.json").read_text(encoding="utf-8"))
+            if _with_new_defaults(saved) != _job_description(_kind_of(configs), list(configs[a:b])):
+                return True
+    return False
+
+
 def describe_condition_sets(
     sets: Sequence[tuple[Sequence[Any], str | Path]], workers: int = 1
 ) -> list[list[dict[str, Any]]]:
     """What :func:`train_condition_sets` would do with ``sets`` on ``workers`` workers, without training or writing
     anything: per experiment, per condition its folder, trainer kind, agents, step cap, state (``"new"``,
-    ``"started"`` with ``"trained"`` the lockstep steps done per task on average, or ``"finished"``), ``"tasks"``
+    ``"started"`` with ``"trained"`` the lockstep steps done per task on average, ``"finished"``, or ``"another
+    run"``: its folder holds agents of other settings, which a run refuses), ``"tasks"``
     (the chunks it trains in) and, for a condition another one serves, ``"served_by"`` (that one's folder)."""
     from hrl_teach.experiments.runner import _kind_of
 
@@ -722,6 +739,8 @@ def describe_condition_sets(
     rows = []
     for i, (condition, folder) in enumerate(placed):
         state, trained = _state(placed[source[i]][1], len(placed[source[i]][0].configs))
+        if state != "new" and _holds_another_run(placed[source[i]][1], placed[source[i]][0].configs):
+            state = "another run"
         row = {
             "condition": condition.name,
             "folder": folder,
@@ -772,6 +791,13 @@ def train_condition_sets(
     keys = [_agent_keys(c) for c, _ in placed]
     source = _trained_by(keys)
     unique = [i for i, s in enumerate(source) if s == i]
+    for i in unique:  # before any training: a folder the run would refuse stops it now, not after the others
+        condition, folder = placed[i]
+        if _holds_another_run(folder, condition.configs):
+            raise FileExistsError(
+                f"{folder} holds another run ({len(condition.configs)} agents of other settings); choose a new "
+                "folder, or delete this one to start over"
+            )
     engine = engine or current_engine()
     executor: Any = _Dask(engine.address, engine.n_workers) if engine.kind == "dask" else None
     bar = None
