@@ -608,6 +608,29 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ablation_row_state(ablation: Any, scale: Any, folder: Path) -> str:
+    """An ablation row's training state, read from its folder without writing: new, finished, started (with how
+    far its conditions are), or holding another run."""
+    from hrl_teach.experiments.engine import describe_condition_sets
+    from hrl_teach.experiments.paper import get_experiment
+
+    conditions = scale.configure(get_experiment(ablation.experiment).conditions(scale))
+    states = describe_condition_sets([(conditions, folder)])[0]
+    kinds = {row["state"] for row in states if "served_by" not in row}
+    if "another run" in kinds:
+        return "holds another run: delete its folder to start it over"
+    if kinds <= {"new"} or kinds <= {"finished"}:
+        return kinds.pop() if kinds else "new"
+    parts = []
+    for row in states:
+        if "served_by" not in row:
+            done = row["state"]
+            if done == "started":
+                done = f"{row['trained'] / row['step_cap']:.0%} of its cap" if row["step_cap"] else "started"
+            parts.append(f"{row['condition']} {done}")
+    return "started: " + ", ".join(parts)
+
+
 def _cmd_ablation(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
@@ -664,9 +687,11 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
         if ablation.experiment == 1:
             where = f"mazes {', '.join(first.mazes)}"
         print(f"  {len(first.seeds)} seeds, cap {first.step_cap:,} steps{'; ' + where if where else ''}")
+        out = ablation_folder(ablation, scale, args.out)
         for row in rows:
             mark = "run" if row in chosen else "skip"
-            print(f"  [{mark}] {row:<24} {row_words(row)}")
+            state = f" [{_ablation_row_state(ablation, rows[row], out / row)}]" if row in chosen else ""
+            print(f"  [{mark}] {row:<24} {row_words(row)}{state}")
         return 0
     import torch
 

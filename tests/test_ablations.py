@@ -316,3 +316,22 @@ def test_an_ablation_writes_its_claims_tables_and_provenance_and_reads_back(tmp_
     (committed / "y.json").write_text("{}")
     with pytest.raises(UserError, match="is not an ablation table"):
         read_ablation(committed / "y")
+
+
+def test_ablation_dry_run_says_how_far_each_chosen_row_trained(tmp_path, capsys):
+    """Read from the rows' folders without writing: new, finished, or started (each condition's share of its cap)."""
+    folder = tmp_path / "ablations" / "exp3-paper-2runs-custom"
+    for name, progress in (("model_set-four_rooms", {"steps": 1000, "finished": True}),
+                           ("hand_set-four_rooms", {"steps": 250, "finished": False})):  # fmt: skip
+        (folder / "default" / name).mkdir(parents=True)
+        (folder / "default" / name / "progress.json").write_text(json.dumps(progress))
+        (folder / "fairis" / name).mkdir(parents=True)
+        (folder / "fairis" / name / "progress.json").write_text(json.dumps({"steps": 1000, "finished": True}))
+    before = sorted(tmp_path.rglob("*"))
+    args = ["ablation", "exp3", "--runs", "2", "--step-cap", "1000", "--out", str(tmp_path), "--dry-run"]
+    assert main([*args, "--rows", "default", "fairis", "oc_rewards"]) == 0
+    rows = {line.split()[1]: line for line in capsys.readouterr().out.splitlines() if line.startswith("  [")}
+    assert rows["default"].endswith("[started: model_set-four_rooms finished, hand_set-four_rooms 25% of its cap]")
+    assert rows["fairis"].endswith("[finished]") and rows["oc_rewards"].endswith("[new]")
+    assert rows["step_length"].startswith("  [skip]") and not rows["step_length"].endswith("]")
+    assert sorted(tmp_path.rglob("*")) == before  # nothing written
