@@ -302,19 +302,20 @@ def with_capped_runs(
     paper_p = None if paper_p is None or (isinstance(paper_p, float) and math.isnan(paper_p)) else float(paper_p)
     two_groups = row.get("test") != "one-way ANOVA"
     direction = row.get("direction_agrees") if two_groups else None
+    hidden = False  # the direction hidden by capped runs in the faster-looking group
     if direction is not None:
         t = np.asarray(times, dtype=float)
         codes, _ = pd.factorize(labels)
         lower = min(np.unique(codes), key=lambda c: t[codes == c].mean())
-        if (~events[codes == lower]).any():
-            direction = None
+        hidden = bool((~events[codes == lower]).any())
+        direction = None if hidden else direction
     significance = _significance(p, paper_p, alpha)
     words = f"log-rank p, {capped} of {events.size} agents capped"
     out.update(
         test=f"log-rank ({capped} capped)", times_p=row.get("p_value"), p_value=p, significance_agrees=significance
     )
     paper_found_difference = paper_p is not None and paper_p < alpha
-    if two_groups and paper_found_difference and direction is None:
+    if two_groups and paper_found_difference and hidden:
         reason = "inconclusive (direction unknown: the group that looks faster has capped agents, whose times are "
         out.update(verdict=Verdict.INCONCLUSIVE, direction_agrees=None, reason=reason + f"lower bounds; {words})")
         return out
