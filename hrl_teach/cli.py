@@ -489,7 +489,27 @@ def _scale_from_args(args: argparse.Namespace) -> Any:
         overrides["xis"] = tuple(_distinct(args.xis, "--xis", "ξ"))
     if overrides:
         scale = replace(scale, name=f"{scale.name}-custom", **overrides)
-    return replace(scale, preset=getattr(args, "preset", "default"), step_length=getattr(args, "step_length", None))
+    device = getattr(args, "device", None)
+    if device is not None:
+        _check_device(device)
+    return replace(
+        scale,
+        preset=getattr(args, "preset", "default"),
+        step_length=getattr(args, "step_length", None),
+        device=device,
+    )
+
+
+def _check_device(device: str) -> None:
+    """A torch device this machine has, or a one-line error naming the fix."""
+    import torch
+
+    try:
+        kind = torch.device(device).type
+    except (RuntimeError, TypeError):
+        raise ValueError(f"--device {device!r} is not a torch device; use cpu or cuda") from None
+    if kind == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"--device {device}: torch sees no CUDA GPU here (a CPU build of torch?); drop --device")
 
 
 def _rooms_cap(scale: Any, module: Any) -> str:
@@ -848,6 +868,11 @@ def build_parser() -> argparse.ArgumentParser:
     experiment.add_argument(
         "--step-length", type=float, help="metres of one robot move for every agent (default: the preset's, 0.5/0.42)"
     )
+    experiment.add_argument(
+        "--device",
+        help="torch device of the PPO agents, e.g. cuda (default: the CPU; Option-Critic always runs there); "
+        "results go to <...>-cuda/",
+    )
     experiment.add_argument("--out", help="results root (default: the checkout's results/)")
     experiment.add_argument("--fresh", action="store_true", help="start over: delete the experiment's folder first")
     experiment.add_argument(
@@ -882,6 +907,11 @@ def build_parser() -> argparse.ArgumentParser:
     ablation.add_argument("--runs", type=_positive_int, help="seeds 0 … N−1 per condition")
     ablation.add_argument("--step-cap", type=_positive_int, help="override the scale's step cap")
     ablation.add_argument("--xis", type=_xi, nargs="+", help="experiment 4's ablation: only these ξ")
+    ablation.add_argument(
+        "--device",
+        help="torch device of the PPO agents, e.g. cuda (default: the CPU; Option-Critic always runs there); "
+        "results go to <...>-cuda/",
+    )
     ablation.add_argument("--out", help="results root (default: the checkout's results/)")
     ablation.add_argument("--quiet", action="store_true", help="no progress bars")
     ablation.add_argument("--threads", type=_positive_int, default=1, help="torch threads (default 1)")

@@ -7,9 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pandas as pd
 import pytest
+import torch
 
 from hrl_teach.cli import main
 from hrl_teach.deep import MODEL_SIZES, OptionCriticConfig, PPOConfig
+from hrl_teach.errors import UserError
 from hrl_teach.experiments import exp1_ppo_vs_oc as exp1
 from hrl_teach.experiments import exp2_critic_subgoals as exp2
 from hrl_teach.experiments import exp3_handset_subgoals as exp3
@@ -302,3 +304,22 @@ def test_one_result_type_for_every_reproduction():
     assert Verdict.parse("~") is Verdict.SAME_DIRECTION_NOT_SIGNIFICANT and Verdict.parse("AGREES") is Verdict.AGREES
     with pytest.raises(ValueError, match="is not a verdict"):
         Verdict.parse("fine")
+
+
+def test_a_device_for_ppo_agents_gets_its_own_folders_and_a_clear_error_without_one(capsys):
+    """--device puts every PPO agent on that torch device (OC stays on the CPU) and names the folders after it."""
+    fast = Scale.fast()
+    cuda = replace(fast, device="cuda:1")
+    assert cuda.tag == "fast-cuda1" and replace(fast, device="cpu").tag == "fast"
+    configs = [c for cond in cuda.configure(exp1.conditions(cuda)) for c in cond.configs]
+    assert {c.device for c in configs if isinstance(c, PPOConfig)} == {"cuda:1"}
+    assert not any(hasattr(c, "device") for c in configs if isinstance(c, OptionCriticConfig))
+    same = replace(fast, device="cpu").configure(exp1.conditions(fast))
+    assert same == fast.configure(exp1.conditions(fast))  # the CPU spelled out is the default, the same jobs
+    with pytest.raises(UserError, match="device must be a torch device"):
+        Scale(device="")
+    assert main(["experiment", "1", "--fast", "--device", "gpu-please", "--dry-run"]) == 2
+    assert "is not a torch device; use cpu or cuda" in capsys.readouterr().err
+    if not torch.cuda.is_available():
+        assert main(["ablation", "exp3", "--device", "cuda", "--dry-run"]) == 2
+        assert "torch sees no CUDA GPU here" in capsys.readouterr().err

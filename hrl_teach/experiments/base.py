@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -88,6 +88,10 @@ class Scale:
     presets.apply_switches`). An ablation's row (:mod:`hrl_teach.experiments.ablations`)."""
     variant: str | None = None
     """The name of :attr:`switches` in :attr:`tag` (required when there are switches)."""
+    device: str | None = None
+    """Torch device of every PPO agent (``"cuda"``, ``"cuda:1"``; None: the configs' own, the CPU). Option-Critic
+    stays on the CPU (a numba kernel). A GPU rounds otherwise than a CPU, so its runs get their own folders
+    (:attr:`tag`)."""
 
     def __post_init__(self) -> None:
         seeds = tuple(self.seeds)
@@ -97,6 +101,8 @@ class Scale:
             raise ValueError(f"seeds must differ (one agent per seed), got {seeds!r}")
         if isinstance(self.step_cap, bool) or not isinstance(self.step_cap, int) or self.step_cap < 1:
             raise ValueError(f"step_cap must be a positive integer, got {self.step_cap!r}")
+        if self.device is not None and (not isinstance(self.device, str) or not self.device.strip()):
+            raise UserError(f"device must be a torch device such as 'cpu' or 'cuda', got {self.device!r}")
         rooms_cap = self.four_rooms_step_cap
         if rooms_cap is not None and (isinstance(rooms_cap, bool) or not isinstance(rooms_cap, int) or rooms_cap < 1):
             raise ValueError(f"four_rooms_step_cap must be a positive integer or None, got {rooms_cap!r}")
@@ -133,6 +139,8 @@ class Scale:
             parts.append(f"step{self.step_length:g}")
         if self.variant:
             parts.append(self.variant)
+        if self.device is not None and self.device != "cpu":
+            parts.append(self.device.replace(":", ""))
         return "-".join(parts)
 
     def cap_for(self, maze: str) -> int:
@@ -142,20 +150,16 @@ class Scale:
         return self.step_cap
 
     def configure(self, conditions: Sequence[Condition]) -> list[Condition]:
-        """``conditions`` with every agent's config under this scale's preset and step length (idempotent)."""
-        return [
-            replace(
-                c,
-                configs=tuple(
-                    apply_switches(
-                        preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.cap_for(cfg.maze)),
-                        self.switches,
-                    )
-                    for cfg in c.configs
-                ),
-            )
-            for c in conditions
-        ]
+        """``conditions`` with every agent's config under this scale's preset, step length and device (idempotent)."""
+
+        def configured(cfg: Any) -> Any:
+            cfg = preset_config(cfg, self.preset, step_length=self.step_length, step_cap=self.cap_for(cfg.maze))
+            cfg = apply_switches(cfg, self.switches)
+            if self.device is not None and "device" in {f.name for f in fields(cfg)}:  # PPO's; OC has none
+                cfg = replace(cfg, device=self.device)
+            return cfg
+
+        return [replace(c, configs=tuple(configured(cfg) for cfg in c.configs)) for c in conditions]
 
     def with_runs(self, runs: int) -> Scale:
         """This scale with seeds 0 … ``runs`` − 1 in every condition, named ``<name>-<runs>runs``.
