@@ -57,6 +57,7 @@ __all__ = [
     "detectable_f",
     "judging_words",
     "log_rank",
+    "log_rank_permutation_p",
     "mann_whitney",
     "mean_ci",
     "one_way_anova",
@@ -99,6 +100,7 @@ _COLUMNS = [
     "dropped",
     "capped",
     "times_p",
+    "logrank_exact_p",
 ]
 
 
@@ -267,6 +269,34 @@ def log_rank(times: Sequence[float], reached: Sequence[bool], groups: Sequence[A
     return float(chi2), float(p)
 
 
+def log_rank_permutation_p(
+    times: Sequence[float], reached: Sequence[bool], groups: Sequence[Any], *, seed: int = 0
+) -> tuple[float, str]:
+    """(p, how) of the log-rank χ² against its permutation distribution: every split of the runs into the two
+    groups' sizes (``scipy.stats.permutation_test``; exact up to 100,000 splits, else 9,999 random ones from
+    ``np.random.default_rng(seed)``). Exact at any sample size where the asymptotic χ² is liberal (3 runs a group:
+    complete separation gives 2/20 = 0.1, the χ² 0.025), under exchangeable runs (both groups capped alike)."""
+    t = _as_sample(times, "times")
+    events = np.asarray(reached, dtype=bool)
+    codes, _ = pd.factorize(np.asarray(groups, dtype=object))
+    if np.unique(codes).size != 2 or not events.any():
+        return math.nan, ""
+    index = np.arange(t.size)
+    first, second = index[codes == 0], index[codes == 1]
+
+    def chi2(a: np.ndarray, b: np.ndarray) -> float:
+        order = np.concatenate([a, b]).astype(int)
+        labels = np.r_[np.zeros(a.size, dtype=int), np.ones(b.size, dtype=int)]
+        return float(survdiff(t[order], events[order].astype(int), labels)[0])
+
+    exact = math.comb(t.size, first.size) <= 100_000
+    result = sps.permutation_test(
+        (first, second), chi2, permutation_type="independent", vectorized=False, alternative="greater",
+        n_resamples=np.inf if exact else 9_999, rng=np.random.default_rng(seed),
+    )  # fmt: skip
+    return float(result.pvalue), "exact" if exact else "9,999 random splits"
+
+
 def with_capped_runs(
     row: Mapping[str, Any], times: Sequence[float], reached: Sequence[bool], groups: Sequence[Any], alpha: float = 0.05
 ) -> dict:
@@ -285,7 +315,7 @@ def with_capped_runs(
     labels = np.asarray(groups, dtype=object)
     capped = int((~events).sum())
     out["capped"] = capped
-    out["times_p"] = math.nan
+    out["times_p"] = out["logrank_exact_p"] = math.nan
     no_test = row.get("p_value") is None or math.isnan(float(row.get("p_value", math.nan)))
     if capped == 0 or (no_test and events.any()):  # nothing capped, or no test to redo (fewer than 2 runs, ...)
         return out
@@ -311,6 +341,9 @@ def with_capped_runs(
         direction = None if hidden else direction
     significance = _significance(p, paper_p, alpha)
     words = f"log-rank p, {capped} of {events.size} agents capped"
+    if two_groups:
+        out["logrank_exact_p"], how = log_rank_permutation_p(times, events, labels)
+        words += f"; by permutation ({how}) p = {_fmt_p(out['logrank_exact_p'])}"
     out.update(
         test=f"log-rank ({capped} capped)", times_p=row.get("p_value"), p_value=p, significance_agrees=significance
     )
@@ -594,7 +627,7 @@ def claims_table(rows: list[dict]) -> pd.DataFrame:
     Columns come in a fixed order (claim, metric, test, groups, n, paper, ours, paper_p, p_value,
     statistic, df, welch_p, mann_whitney_u, mann_whitney_p, diff_low, diff_high, effect,
     detectable_effect, detectable_difference, tukey, direction_agrees, significance_agrees,
-    verdict, reason, dropped, capped, times_p: :func:`with_capped_runs`); any extra keys follow,
+    verdict, reason, dropped, capped, times_p, logrank_exact_p: :func:`with_capped_runs`); any extra keys follow,
     and a column missing from a row is filled with NaN. An empty list gives an empty table with
     those columns.
     """
@@ -644,6 +677,11 @@ def judging_words(row: Mapping[str, Any]) -> str:
         return isinstance(value, (int, float)) and math.isfinite(value)
 
     parts = []
+    if finite("times_p"):
+        parts.append(f"{'ANOVA' if row.get('groups', '').endswith('groups') else 't-test'} on the capped times "
+                     f"p = {_fmt_p(row['times_p'])}")  # fmt: skip
+    if finite("logrank_exact_p"):
+        parts.append(f"log-rank by permutation p = {_fmt_p(row['logrank_exact_p'])}")
     if finite("welch_p"):
         parts.append(f"Welch p = {_fmt_p(row['welch_p'])}")
     if finite("mann_whitney_p"):

@@ -19,6 +19,7 @@ from hrl_teach.stats import (
     detectable_f,
     judging_words,
     log_rank,
+    log_rank_permutation_p,
     mann_whitney,
     mean_ci,
     one_way_anova,
@@ -453,6 +454,7 @@ def test_claims_table_column_order():
         "dropped",
         "capped",
         "times_p",
+        "logrank_exact_p",
         "note",
     ]
     assert list(table["claim"]) == ["exp1", "exp4"]
@@ -556,8 +558,8 @@ def test_capped_runs_in_the_faster_looking_group_leave_the_direction_unknown():
 def test_capped_runs_without_a_capped_run_or_with_all_capped():
     a, b = np.array([3.0, 4.0, 5.0]), np.array([1.0, 2.0, 2.5])
     row, judged = _capped_pair(a, b, np.ones(6, dtype=bool))
-    assert judged["capped"] == 0 and math.isnan(judged["times_p"])
-    assert {k: v for k, v in judged.items() if k not in ("capped", "times_p")} == row
+    assert judged["capped"] == 0 and math.isnan(judged["times_p"]) and math.isnan(judged["logrank_exact_p"])
+    assert {k: v for k, v in judged.items() if k not in ("capped", "times_p", "logrank_exact_p")} == row
     _, judged = _capped_pair(a, b, np.zeros(6, dtype=bool))
     assert judged["verdict"] is Verdict.INCONCLUSIVE and judged["reason"] == NO_CONVERGENCE
 
@@ -571,3 +573,20 @@ def test_capped_runs_over_many_groups_replace_the_anova():
     assert judged["p_value"] == pytest.approx(log_rank(times, reached, xi)[1]) and judged["times_p"] == row["p_value"]
     assert judged["verdict"] is (Verdict.AGREES if judged["p_value"] < 0.05 else Verdict.DIFFERS)
     assert judged["direction_agrees"] is None
+
+
+def test_log_rank_by_permutation_is_every_split_counted_by_hand():
+    """3 + 3 runs: the 20 splits of the labels, each split's χ² against the observed one (ties count as extreme)."""
+    times = np.array([60_010.0, 20_000.0, 60_030.0, 31_000.0, 30_000.0, 35_000.0])
+    reached = np.array([False, True, False, True, True, True])
+    groups = np.array([0, 0, 0, 1, 1, 1])
+    observed = log_rank(times, reached, groups)[0]
+    splits = [np.isin(np.arange(6), a).astype(int) for a in combinations(range(6), 3)]
+    extreme = sum(log_rank(times, reached, s)[0] >= observed - 1e-12 for s in splits)
+    p, how = log_rank_permutation_p(times, reached, groups)
+    assert how == "exact" and p == pytest.approx(extreme / len(splits))
+    separated = log_rank_permutation_p([60_010, 60_020, 60_030, 2, 3, 4], [False] * 3 + [True] * 3, [0] * 3 + [1] * 3)
+    assert separated[0] == pytest.approx(0.1)  # 3 seeds a side: a rank test cannot go below 2 / 20
+    row, judged = _capped_pair(np.array([60_010.0, 60_020.0, 60_030.0]), np.array([2.0, 3.0, 4.0]),
+                               np.array([False] * 3 + [True] * 3))  # fmt: skip
+    assert judged["logrank_exact_p"] == pytest.approx(0.1) and "by permutation (exact) p = 0.100" in judged["reason"]
