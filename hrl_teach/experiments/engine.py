@@ -709,14 +709,14 @@ def _holds_another_run(folder: Path, configs: Sequence[Any]) -> bool:
     """Whether ``folder`` (or one of its chunk folders) has a ``job.json`` of other agents than ``configs``: the
     run would refuse it (``train_resumable``'s "holds another run"). Reads only; an unreadable job.json is left to
     the run, which says what is wrong with it."""
-    from hrl_teach.experiments.runner import _job_description, _kind_of, _with_new_defaults
+    from hrl_teach.experiments.runner import same_job
 
     chunks = _saved_plan(folder, len(configs)) if (folder / PLAN_FILE).exists() else None
     places = [(folder, 0, len(configs))] + [(folder / f"agents-{a}-{b - 1}", a, b) for a, b in chunks or ()]
     for place, a, b in places:
         with contextlib.suppress(OSError, ValueError):
             saved = json.loads((place / "job.json").read_text(encoding="utf-8"))
-            if _with_new_defaults(saved) != _job_description(_kind_of(configs), list(configs[a:b])):
+            if not same_job(saved, list(configs[a:b])):
                 return True
     return False
 

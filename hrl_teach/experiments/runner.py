@@ -73,6 +73,12 @@ def _job_description(kind: str, configs: Sequence[Any]) -> dict[str, Any]:
     return json.loads(json.dumps({"kind": kind, "configs": [asdict(c) for c in configs]}, default=str))
 
 
+def same_job(saved: Any, configs: Sequence[Any]) -> bool:
+    """Whether a folder's saved ``job.json`` (parsed) is the job of ``configs``, fields added since at their
+    defaults: else the folder holds another run."""
+    return _with_new_defaults(saved) == _job_description(_kind_of(configs), configs)
+
+
 def _with_new_defaults(saved: dict[str, Any]) -> dict[str, Any]:
     """A saved job with the fields its configs lack (added to the config since) at their defaults.
 
@@ -176,8 +182,8 @@ def _train_claimed(
     job_file, checkpoint = out_dir / "job.json", out_dir / "checkpoint.pt"
     job = _job_description(kind, configs)
     if job_file.exists():
-        saved = _with_new_defaults(json.loads(job_file.read_text(encoding="utf-8")))
-        if saved != job:
+        saved = json.loads(job_file.read_text(encoding="utf-8"))
+        if not same_job(saved, configs):
             raise FileExistsError(
                 f"{out_dir} holds another run ({saved.get('kind')}, {len(saved.get('configs', []))} agents, "
                 "other settings); choose a new folder, or delete this one to start over"
