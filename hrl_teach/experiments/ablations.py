@@ -340,9 +340,7 @@ def retabulate(stem: str | Path) -> pd.DataFrame:
     old = measured.claims.set_index("row")
     lines = []
     for row in measured.about["rows"]:
-        agents = measured.agents[measured.agents["row"] == row].drop(columns="row")
-        if "size" in agents:  # an empty label is read back from CSV as NaN
-            agents = agents.assign(size=agents["size"].astype(object).where(agents["size"].notna(), ""))
+        agents = blank_labels_restored(measured.agents[measured.agents["row"] == row].drop(columns="row"))
         first = old.loc[[row]].iloc[0]
         lines += _table_lines(ablation, row, module.claims(agents), int(first.seeds), int(first.step_cap))
     table = pd.DataFrame(lines)
@@ -350,6 +348,14 @@ def retabulate(stem: str | Path) -> pd.DataFrame:
     table.to_csv(stem.with_name(stem.name + ".csv"), index=False)
     stem.with_name(stem.name + ".md").write_text(ablation_markdown(table), encoding="utf-8")
     return table
+
+
+def blank_labels_restored(agents: pd.DataFrame) -> pd.DataFrame:
+    """Agents read back from CSV with experiment 1's empty ``size`` label (Option-Critic's) restored: CSV reads it as
+    NaN, and the claims select the main agents by ``size in ("", "V4")``."""
+    if "size" not in agents:
+        return agents
+    return agents.assign(size=agents["size"].astype(object).where(agents["size"].notna(), ""))
 
 
 def check_rows(ablation: Ablation, all_rows: Sequence[str], chosen: Sequence[str]) -> None:

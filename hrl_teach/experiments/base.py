@@ -29,7 +29,6 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
@@ -291,22 +290,29 @@ def _frames(conditions: Sequence[Condition], trained: Sequence[Any]) -> tuple[pd
     return pd.concat(agents, ignore_index=True), pd.concat(episodes, ignore_index=True)
 
 
-def judged_with_caps(row: dict[str, Any], times: pd.Series, converged: pd.Series, groups: Any) -> dict[str, Any]:
-    """A convergence-time test's row, judged again where agents stopped at the step cap
-    (:func:`hrl_teach.stats.with_capped_runs`): a capped time is only a lower bound, so with some capped
+def judged_with_caps(row: dict[str, Any], agents: pd.DataFrame, by: str) -> dict[str, Any]:
+    """A convergence-time test's row on ``agents`` grouped by column ``by``, judged again where agents stopped at the
+    step cap (:func:`hrl_teach.stats.with_capped_runs`): a capped time is only a lower bound, so with some capped
     the verdict rests on a log-rank test, and with all of them it is inconclusive."""
     from hrl_teach.stats import with_capped_runs
 
-    flags = pd.Series(converged).astype(bool).to_numpy()
-    return with_capped_runs(row, pd.Series(times).to_numpy(dtype=float), flags, np.asarray(groups, dtype=object))
+    return with_capped_runs(
+        row,
+        agents["convergence_steps"].to_numpy(dtype=float),
+        agents["converged"].astype(bool).to_numpy(),
+        agents[by].to_numpy(dtype=object),
+    )
+
+
+def write_claims(claims: pd.DataFrame, path: Path) -> None:
+    """A claims table as ``claims.csv`` (each verdict by its label)."""
+    claims.assign(verdict=[v.label for v in claims["verdict"]]).to_csv(path, index=False)
 
 
 def write_tables(result: Reproduction) -> None:
     """``agents.csv``, ``claims.csv``, ``paper_table.csv`` and ``scale.json`` into the experiment's folder."""
     result.agents.to_csv(result.out_dir / "agents.csv", index=False)
-    result.claims.assign(verdict=[v.label for v in result.claims["verdict"]]).to_csv(
-        result.out_dir / "claims.csv", index=False
-    )
+    write_claims(result.claims, result.out_dir / "claims.csv")
     result.paper_table.to_csv(result.out_dir / "paper_table.csv", index=False)
     scale = {k: list(v) if isinstance(v, tuple) else v for k, v in result.scale.__dict__.items()}
     (result.out_dir / "scale.json").write_text(json.dumps(scale, indent=1), encoding="utf-8")
@@ -366,12 +372,7 @@ def variant_claims(
             ("best_length", "path", "shortest path (steps)"),
         )
     ]
-    rows[0] = judged_with_caps(
-        rows[0],
-        pd.concat([a["convergence_steps"], b["convergence_steps"]]),
-        pd.concat([a["converged"], b["converged"]]),
-        [first] * len(a) + [second] * len(b),
-    )
+    rows[0] = judged_with_caps(rows[0], pd.concat([a, b]), "variant")
     return claims_table(rows)
 
 

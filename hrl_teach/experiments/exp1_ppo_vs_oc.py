@@ -93,9 +93,8 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
                     paper_means=(paper.ppo_convergence, paper.oc_convergence),
                     paper_p=paper.p_convergence,
                 ),
-                pd.concat([ppo["convergence_steps"], oc["convergence_steps"]]),
-                pd.concat([ppo["converged"], oc["converged"]]),
-                ["PPO"] * len(ppo) + ["OC"] * len(oc),
+                pd.concat([ppo, oc]),
+                "algorithm",
             )
         )
         rows.append(

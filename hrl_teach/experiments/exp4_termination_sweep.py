@@ -82,7 +82,7 @@ def claims(agents: pd.DataFrame) -> pd.DataFrame:
         for column, key, claim, metric in _METRICS
     ]
     if "converged" in agents.columns:
-        rows[0] = judged_with_caps(rows[0], agents["convergence_steps"], agents["converged"], agents["xi"])
+        rows[0] = judged_with_caps(rows[0], agents, "xi")
     return claims_table(rows)
 
 

@@ -19,7 +19,7 @@ from typing import Any
 import pandas as pd
 
 from hrl_teach.errors import UserError
-from hrl_teach.experiments.ablations import machine_lines, p_text
+from hrl_teach.experiments.ablations import blank_labels_restored, machine_lines, p_text
 from hrl_teach.verdict import Verdict
 
 __all__ = ["FILES", "FullSize", "judge_again", "read_full_size", "readme_claims_block"]
@@ -92,14 +92,12 @@ def judge_again(folder: str | Path) -> pd.DataFrame:
     The experiment's ``claims`` on the agents, written as :func:`~hrl_teach.experiments.base.write_tables` does;
     for a change of the statistics (capped runs judged by a log-rank test) to reach the committed tables.
     """
+    from hrl_teach.experiments.base import write_claims
     from hrl_teach.experiments.paper import get_experiment
 
     measured = read_full_size(folder)
-    agents = measured.agents
-    if "size" in agents:  # an empty label is read back from CSV as NaN
-        agents = agents.assign(size=agents["size"].astype(object).where(agents["size"].notna(), ""))
-    claims = get_experiment(measured.experiment).claims(agents)
-    claims.assign(verdict=[v.label for v in claims["verdict"]]).to_csv(Path(folder) / "claims.csv", index=False)
+    claims = get_experiment(measured.experiment).claims(blank_labels_restored(measured.agents))
+    write_claims(claims, Path(folder) / "claims.csv")
     return claims
 
 
