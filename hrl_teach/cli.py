@@ -432,6 +432,9 @@ def _cmd_train(args: argparse.Namespace) -> int:
     except FileExistsError as exc:
         raise UserError(str(exc)) from None
     except KeyboardInterrupt:
+        from hrl_teach.experiments.engine import ignore_interrupts
+
+        ignore_interrupts()  # the process is ending: a second Ctrl-C must not print a traceback over the message
         print(f"\ninterrupted; the same command resumes from the last checkpoint in {out}", file=sys.stderr)
         return 130
     if run.resumed_from_step:
@@ -965,6 +968,9 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         return _fail(str(exc))
     except KeyboardInterrupt:
+        from hrl_teach.experiments.engine import ignore_interrupts
+
+        ignore_interrupts()  # the process is ending: a second Ctrl-C must not print a traceback over the message
         print("\nhrl-teach: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # the reader went away (``hrl-teach ... | head``): stop quietly, as Unix tools do

@@ -425,3 +425,27 @@ def test_dry_run_and_run_name_a_folder_that_holds_another_run(tmp_path, capsys):
     assert main([*args, "--quiet", "--workers", "1"]) == 2
     err = capsys.readouterr().err
     assert "hand_set-four_rooms holds another run" in err and "--fresh" in err and "Traceback" not in err
+
+
+def test_ctrl_c_twice_mid_run_is_one_line_and_the_run_resumes(tmp_path):
+    """SIGINT to the whole job and 10 ms later again to the main process (what GNU timeout and an impatient user do):
+    one "interrupted" line, exit 130, no traceback; the same command then finishes."""
+    command = "import sys; from hrl_teach.cli import main; sys.exit(main(sys.argv[1:]))"
+    args = ["experiment", "2", "--fast", "--step-cap", "20000", "--out", str(tmp_path), "--quiet", "--workers", "2"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", command, *args], env=env, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    since = time.time() - 1.0
+    while proc.poll() is None and not _training_started(tmp_path, since):
+        time.sleep(0.05)
+    time.sleep(1.0)
+    assert proc.poll() is None, proc.communicate()[1]
+    os.killpg(proc.pid, signal.SIGINT)
+    time.sleep(0.01)  # the second lands in the first one's cleanup (a traceback there before 2026-12-21)
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "hrl-teach: interrupted" in err and "Traceback" not in err, err
+    again = subprocess.run([sys.executable, "-c", command, *args], env=env, capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr

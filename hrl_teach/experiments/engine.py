@@ -34,6 +34,7 @@ import itertools
 import json
 import math
 import os
+import signal
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -761,6 +762,13 @@ def describe_condition_sets(
     return out
 
 
+def ignore_interrupts() -> Any:
+    """Ignore SIGINT from now on (in the main thread; elsewhere nothing); returns the handler it replaced, or None."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def train_condition_sets(
     sets: Sequence[tuple[Sequence[Any], str | Path]],
     *,
@@ -802,6 +810,7 @@ def train_condition_sets(
     executor: Any = _Dask(engine.address, engine.n_workers) if engine.kind == "dask" else None
     bar = None
     cancel = True
+    previous = None
     try:
         slots = engine.n_workers if executor is None else executor.slots(engine.workers)
         tasks = plan_folder_tasks([placed[i] for i in unique], slots, checkpoint_every)
@@ -812,11 +821,16 @@ def train_condition_sets(
         results = dict(zip(order, executor.run([tasks[i] for i in order]), strict=True)) if order else {}
         results.update({i: run_task(tasks[i]) for i in done})
         cancel = False
+    except KeyboardInterrupt:
+        previous = ignore_interrupts()  # a second Ctrl-C (a terminal's reaches every process) must not cut the cleanup
+        raise
     finally:
         if executor is not None:
             executor.close(cancel=cancel)
         if bar is not None:
             bar.close()
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
     by_folder = {placed[i][1]: i for i in unique}  # a task's folder is its condition's, or a chunk inside it
     owner = [by_folder.get(t.folder, by_folder.get(t.folder.parent)) for t in tasks]
     merged: dict[int, ConditionResult] = {}
