@@ -430,7 +430,11 @@ def test_dry_run_and_run_name_a_folder_that_holds_another_run(tmp_path, capsys):
 def test_ctrl_c_twice_mid_run_is_one_line_and_the_run_resumes(tmp_path):
     """SIGINT to the whole job and 10 ms later again to the main process (what GNU timeout and an impatient user do):
     one "interrupted" line, exit 130, no traceback; the same command then finishes."""
-    command = "import sys; from hrl_teach.cli import main; sys.exit(main(sys.argv[1:]))"
+    # Python's own Ctrl-C handler, as a shell gives it: a pytest-xdist worker ignores SIGINT, and children inherit that
+    command = (
+        "import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "from hrl_teach.cli import main; sys.exit(main(sys.argv[1:]))"
+    )
     args = ["experiment", "2", "--fast", "--step-cap", "20000", "--out", str(tmp_path), "--quiet", "--workers", "2"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
     proc = subprocess.Popen(
