@@ -517,9 +517,8 @@ def _check_device(device: str) -> None:
 
 def _rooms_cap(scale: Any, module: Any) -> str:
     """ ", <N> on four rooms" when the scale caps four rooms otherwise and the experiment trains there."""
-    cap = scale.four_rooms_step_cap
-    trains_there = any(c.configs[0].maze == "four_rooms" for c in module.conditions(scale))
-    return f", {cap:,} on four rooms" if cap is not None and cap != scale.step_cap and trains_there else ""
+    cap = scale.other_four_rooms_cap(any(c.configs[0].maze == "four_rooms" for c in module.conditions(scale)))
+    return f", {cap:,} on four rooms" if cap is not None else ""
 
 
 def _print_experiment(number: int, result: Any) -> None:

@@ -297,6 +297,16 @@ def test_one_result_type_for_every_reproduction():
     assert result.verdict is Verdict.UNDERPOWERED and not result.agrees  # the least favourable claim
     assert result.summary().splitlines()[0].startswith("1 of 3 agents met their stopping rule before the cap of 1,200")
     assert "- ! **underpowered**: b: direction differs, ..." in result.summary()
+    rooms = pd.DataFrame({"converged": [True, False], "maze": ["four_rooms", "one_room_large_obstacle"]})
+    other_cap = replace(TINY, four_rooms_step_cap=5_000)
+    same_cap = replace(TINY, four_rooms_step_cap=TINY.step_cap)
+
+    def first_line(table: pd.DataFrame, scale: Scale) -> str:
+        return Reproduction("exp", claims, {"agents": table}, scale=scale).summary().splitlines()[0]
+
+    assert "1,200 steps (5,000 on four rooms) (tiny" in first_line(rooms, other_cap)
+    assert "1,200 steps (tiny" in first_line(rooms, same_cap)  # not "(1,200 on four rooms)"
+    assert "1,200 steps (tiny" in first_line(agents, other_cap)  # no agent on four rooms
     with pytest.raises(ValueError, match="no 'episodes' table"):
         _ = ok.episodes
     with pytest.raises(TypeError, match="Verdict members"):

@@ -148,6 +148,11 @@ class Scale:
             return self.four_rooms_step_cap
         return self.step_cap
 
+    def other_four_rooms_cap(self, trains_on_four_rooms: bool) -> int | None:
+        """The four-rooms cap where agents train there and it differs from :attr:`step_cap`; else None (for text)."""
+        cap = self.cap_for("four_rooms")
+        return cap if trains_on_four_rooms and cap != self.step_cap else None
+
     def configure(self, conditions: Sequence[Condition]) -> list[Condition]:
         """``conditions`` with every agent's config under this scale's preset, step length and device (idempotent)."""
 

@@ -97,9 +97,9 @@ class Reproduction:
         lines = []
         agents = self.data.get("agents") if isinstance(self.data, dict) else None
         if agents is not None and "converged" in agents.columns and self.scale is not None:
-            rooms_cap = getattr(self.scale, "four_rooms_step_cap", None)
-            on_rooms = "maze" in agents.columns and (agents["maze"] == "four_rooms").any()
-            rooms = f" ({rooms_cap:,} on four rooms)" if rooms_cap and on_rooms else ""
+            on_rooms = "maze" in agents.columns and bool((agents["maze"] == "four_rooms").any())
+            rooms_cap = self.scale.other_four_rooms_cap(on_rooms)
+            rooms = f" ({rooms_cap:,} on four rooms)" if rooms_cap is not None else ""
             lines.append(
                 f"{int(agents['converged'].sum())} of {len(agents)} agents met their stopping rule before the cap of "
                 f"{self.scale.step_cap:,} steps{rooms} ({self.scale.name} scale, {len(self.scale.seeds)} seeds per "
