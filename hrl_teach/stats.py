@@ -272,26 +272,28 @@ def log_rank(times: Sequence[float], reached: Sequence[bool], groups: Sequence[A
 def log_rank_permutation_p(
     times: Sequence[float], reached: Sequence[bool], groups: Sequence[Any], *, seed: int = 0
 ) -> tuple[float, str]:
-    """(p, how) of the log-rank χ² against its permutation distribution: every split of the runs into the two
-    groups' sizes (``scipy.stats.permutation_test``; exact up to 100,000 splits, else 9,999 random ones from
-    ``np.random.default_rng(seed)``). Exact at any sample size where the asymptotic χ² is liberal (3 runs a group:
-    complete separation gives 2/20 = 0.1, the χ² 0.025), under exchangeable runs (both groups capped alike)."""
+    """(p, how) of the log-rank χ² against its permutation distribution: every split of the runs into the
+    groups' sizes, two groups or more (``scipy.stats.permutation_test``; exact up to 100,000 splits, else 9,999
+    random ones from ``np.random.default_rng(seed)``). Exact at any sample size where the asymptotic χ² is
+    liberal (3 runs a group: complete separation gives 2/20 = 0.1, the χ² 0.025), under exchangeable runs (every
+    group capped alike)."""
     t = _as_sample(times, "times")
     events = np.asarray(reached, dtype=bool)
     codes, _ = pd.factorize(np.asarray(groups, dtype=object))
-    if np.unique(codes).size != 2 or not events.any():
+    if np.unique(codes).size < 2 or not events.any():
         return math.nan, ""
     index = np.arange(t.size)
-    first, second = index[codes == 0], index[codes == 1]
+    samples = tuple(index[codes == c] for c in range(codes.max() + 1))
 
-    def chi2(a: np.ndarray, b: np.ndarray) -> float:
-        order = np.concatenate([a, b]).astype(int)
-        labels = np.r_[np.zeros(a.size, dtype=int), np.ones(b.size, dtype=int)]
+    def chi2(*parts: np.ndarray) -> float:
+        order = np.concatenate(parts).astype(int)
+        labels = np.concatenate([np.full(part.size, k) for k, part in enumerate(parts)])
         return float(survdiff(t[order], events[order].astype(int), labels)[0])
 
-    exact = math.comb(t.size, first.size) <= 100_000
+    splits = math.factorial(t.size) // math.prod(math.factorial(s.size) for s in samples)
+    exact = splits <= 100_000
     result = sps.permutation_test(
-        (first, second), chi2, permutation_type="independent", vectorized=False, alternative="greater",
+        samples, chi2, permutation_type="independent", vectorized=False, alternative="greater",
         n_resamples=np.inf if exact else 9_999, rng=np.random.default_rng(seed),
     )  # fmt: skip
     return float(result.pvalue), "exact" if exact else "9,999 random splits"
@@ -341,9 +343,8 @@ def with_capped_runs(
         direction = None if hidden else direction
     significance = _significance(p, paper_p, alpha)
     words = f"log-rank p, {capped} of {events.size} agents capped"
-    if two_groups:
-        out["logrank_exact_p"], how = log_rank_permutation_p(times, events, labels)
-        words += f"; by permutation ({how}) p = {_fmt_p(out['logrank_exact_p'])}"
+    out["logrank_exact_p"], how = log_rank_permutation_p(times, events, labels)
+    words += f"; by permutation ({how}) p = {_fmt_p(out['logrank_exact_p'])}"
     out.update(
         test=f"log-rank ({capped} capped)", times_p=row.get("p_value"), p_value=p, significance_agrees=significance
     )

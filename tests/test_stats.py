@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from itertools import combinations
+from itertools import combinations, permutations
 
 import numpy as np
 import pandas as pd
@@ -590,3 +590,21 @@ def test_log_rank_by_permutation_is_every_split_counted_by_hand():
     row, judged = _capped_pair(np.array([60_010.0, 60_020.0, 60_030.0]), np.array([2.0, 3.0, 4.0]),
                                np.array([False] * 3 + [True] * 3))  # fmt: skip
     assert judged["logrank_exact_p"] == pytest.approx(0.1) and "by permutation (exact) p = 0.100" in judged["reason"]
+
+
+def test_log_rank_by_permutation_of_three_groups_is_every_labelling_counted_by_hand():
+    """2 + 2 + 2 runs (ξ-like groups): the 90 distinct labellings, each one's 2-df χ² against the observed one."""
+    times = np.array([500_010.0, 500_020.0, 150_000.0, 420_000.0, 90_000.0, 110_000.0])
+    reached = np.array([False, False, True, True, True, True])
+    groups = np.array(["a", "a", "b", "b", "c", "c"])
+    observed = log_rank(times, reached, groups)[0]
+    labellings = {tuple(p) for p in permutations([0, 0, 1, 1, 2, 2])}
+    assert len(labellings) == 90
+    extreme = sum(log_rank(times, reached, np.array(lab))[0] >= observed - 1e-12 for lab in labellings)
+    p, how = log_rank_permutation_p(times, reached, groups)
+    assert how == "exact" and p == pytest.approx(extreme / 90) and p > log_rank(times, reached, groups)[1]
+    many = log_rank_permutation_p(np.r_[times, times], np.r_[reached, reached], np.repeat(["a", "b", "c", "d"], 3))
+    assert many[1] == "9,999 random splits" and 0 < many[0] <= 1  # 12! / 3!^4 = 369,600 splits: sampled
+    row = one_way_anova(times, groups, claim="c", metric="convergence time (steps)", paper_p=1e-6)
+    judged = with_capped_runs(row, times, reached, groups)
+    assert judged["logrank_exact_p"] == pytest.approx(p) and "by permutation (exact)" in judged["reason"]
