@@ -603,8 +603,12 @@ def test_log_rank_by_permutation_of_three_groups_is_every_labelling_counted_by_h
     extreme = sum(log_rank(times, reached, np.array(lab))[0] >= observed - 1e-12 for lab in labellings)
     p, how = log_rank_permutation_p(times, reached, groups)
     assert how == "exact" and p == pytest.approx(extreme / 90) and p > log_rank(times, reached, groups)[1]
-    many = log_rank_permutation_p(np.r_[times, times], np.r_[reached, reached], np.repeat(["a", "b", "c", "d"], 3))
-    assert many[1] == "9,999 random splits" and 0 < many[0] <= 1  # 12! / 3!^4 = 369,600 splits: sampled
+    twelve = (np.r_[times, times], np.r_[reached, reached], np.repeat(["a", "b", "c", "d"], 3))
+    many = log_rank_permutation_p(*twelve)
+    assert many[1] == "9,999 random splits"  # 12! / 3!^4 = 369,600 splits: sampled
+    assert log_rank_permutation_p(*twelve) == many  # the seed fixes the sample
+    other = log_rank_permutation_p(*twelve, seed=1)[0]  # another sample agrees within its Monte Carlo error
+    assert abs(other - many[0]) < 4 * math.sqrt(2 * many[0] * (1 - many[0]) / 9_999) + 1e-4
     row = one_way_anova(times, groups, claim="c", metric="convergence time (steps)", paper_p=1e-6)
     judged = with_capped_runs(row, times, reached, groups)
     assert judged["logrank_exact_p"] == pytest.approx(p) and "by permutation (exact)" in judged["reason"]
