@@ -296,7 +296,11 @@ def log_rank_permutation_p(
         samples, chi2, permutation_type="independent", vectorized=False, alternative="greater",
         n_resamples=np.inf if exact else 9_999, rng=np.random.default_rng(seed),
     )  # fmt: skip
-    return float(result.pvalue), "exact" if exact else "9,999 random splits"
+    if exact:
+        return float(result.pvalue), "exact"
+    # (b + 1) / (9,999 + 1): with no random split as extreme (b = 0) p sits at its floor, 1e-4, an upper bound.
+    floor = result.pvalue * 10_000 < 1.5
+    return float(result.pvalue), "9,999 random splits" + (", none as extreme" if floor else "")
 
 
 def with_capped_runs(

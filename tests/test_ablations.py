@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import datetime
 import json
+import math
 import re
 from dataclasses import fields, replace
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -335,3 +337,22 @@ def test_ablation_dry_run_says_how_far_each_chosen_row_trained(tmp_path, capsys)
     assert rows["fairis"].endswith("[finished]") and rows["oc_rewards"].endswith("[new]")
     assert rows["step_length"].startswith("  [skip]") and not rows["step_length"].endswith("]")
     assert sorted(tmp_path.rglob("*")) == before  # nothing written
+
+
+def test_a_capped_claims_permutation_p_is_its_own_column_and_shown_beside_the_verdicts_p():
+    """``logrank_exact_p`` travels into the ablation table; its Markdown shows it only where it exists."""
+    from hrl_teach.experiments.ablations import ablation_markdown, read_ablation
+
+    common = {"switches": "s", "claim": "c", "metric": "m", "paper": "1 / 2", "paper_p": 0.03, "reason": "r"}
+    table = pd.DataFrame(
+        [
+            {**common, "row": "capped", "ours": "9 / 3", "p_value": 0.025, "logrank_exact_p": 0.1, "verdict": "✓"},
+            {**common, "row": "free", "ours": "2 / 3", "p_value": 0.3, "logrank_exact_p": math.nan, "verdict": "✗"},
+        ]
+    )
+    md = ablation_markdown(table)
+    assert "| capped | s | 9 / 3 | 0.025; 0.1 by permutation | ✓ |" in md and "| free | s | 2 / 3 | 0.3 | ✗ |" in md
+    rooms = read_ablation(Path(__file__).resolve().parent.parent / "chapters" / "ablations" / "exp1-four-rooms-amd")
+    conv = rooms.claims[rooms.claims.metric == "convergence time (steps)"].set_index("row")
+    assert conv.loc["fairis", "logrank_exact_p"] == pytest.approx(0.1)  # 3 + 3, completely separated: 2 / 20
+    assert conv.drop("fairis").logrank_exact_p.isna().all()  # no capped agent, no log-rank test

@@ -44,20 +44,18 @@ def test_there_is_something_to_judge():
 
 def test_the_readme_states_experiment_4s_permutation_p_from_the_committed_tables():
     """The README's sentence on the k-group permutation p: its numbers are those of the committed claims."""
-    import re
-
-    def by_permutation(reason: str) -> float:
-        return float(re.search(r"by permutation \([^)]*\) p = ([0-9.e+-]+)", reason).group(1))
-
     full = {
-        name: by_permutation(pd.read_csv(CHAPTERS / name / "exp4_termination_sweep" / "claims.csv").reason[0])
+        name: pd.read_csv(CHAPTERS / name / "exp4_termination_sweep" / "claims.csv").logrank_exact_p[0]
         for name in ("full_size", "full_size_fairis")
     }
     rows = pd.read_csv(CHAPTERS / "ablations" / "exp4-option-length.csv")
     conv = rows[rows.claim == "ξ changes the convergence time"]
-    perm = [by_permutation(r) for r in conv.reason]
+    perm = list(conv.logrank_exact_p)
     readme = " ".join((CHAPTERS.parent / "README.md").read_text(encoding="utf-8").split())
     assert f"{full['full_size']:.1e} with today's defaults and {full['full_size_fairis']:.1e} under `fairis`" in readme
     assert f"give {min(perm):.2g}–{max(perm):.2g} where the χ² gives" in readme
     assert f"χ² gives {conv.p_value.min():.2g}–{conv.p_value.max():.2g}, so their convergence ✓" in readme
     assert max(perm) > 0.05 > conv.p_value.max()  # what "does not survive" says
+    # The column is the number the verdict's words give (the words are what the chapters show).
+    for reason, p in zip(conv.reason, perm, strict=True):
+        assert f"p = {p:.3f})" in reason or f"p = {p:.1e})" in reason

@@ -612,3 +612,17 @@ def test_log_rank_by_permutation_of_three_groups_is_every_labelling_counted_by_h
     row = one_way_anova(times, groups, claim="c", metric="convergence time (steps)", paper_p=1e-6)
     judged = with_capped_runs(row, times, reached, groups)
     assert judged["logrank_exact_p"] == pytest.approx(p) and "by permutation (exact)" in judged["reason"]
+
+
+def test_a_sampled_permutation_p_at_its_floor_says_no_split_was_as_extreme():
+    """Four groups of 3, completely separated (369,600 labellings, sampled): no random split reaches the observed
+    χ², so p is (0 + 1) / (9,999 + 1) and the words say it is the floor, not a measured 1e-4."""
+    times = np.array(
+        [10_000.0, 11_000, 12_000, 50_000, 51_000, 52_000, 90_000, 91_000, 92_000, 500_000, 500_001, 500_002]
+    )
+    reached = np.r_[np.ones(9, dtype=bool), np.zeros(3, dtype=bool)]
+    groups = np.repeat(["a", "b", "c", "d"], 3)
+    p, how = log_rank_permutation_p(times, reached, groups)
+    assert p == pytest.approx(1e-4) and how == "9,999 random splits, none as extreme"
+    mixed = log_rank_permutation_p(times, reached, np.array(list("abcdabcdabcd")))
+    assert mixed[0] > 0.1 and mixed[1] == "9,999 random splits"  # no structure: far from the floor, no such words

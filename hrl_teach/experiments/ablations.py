@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import json
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -258,7 +259,8 @@ def run_ablation(
     ``name`` is an ablation's name or an :class:`Ablation` (e.g. one of :data:`ABLATIONS` with fewer mazes).
 
     ``base`` defaults to :meth:`Scale.paper`; the folder to ``results/ablations/<name>-<base tag>/``.
-    Writes ``ablation.csv`` (one line per row and claim), ``ablation.md``, ``tables.csv`` (every row's
+    Writes ``ablation.csv`` (one line per row and claim, with the verdict's ``p_value`` and, for a claim judged
+    with capped runs, ``logrank_exact_p``), ``ablation.md``, ``tables.csv`` (every row's
     paper table: per condition the seeds, how many converged and the means), ``agents.csv`` (every agent
     of every row) and ``ablation.json`` (the scale, date and machines).
     """
@@ -312,6 +314,7 @@ def _table_lines(ablation: Ablation, row: str, claims: pd.DataFrame, seeds: int,
             "paper": claim.paper,
             "ours": claim.ours,
             "p_value": claim.p_value,
+            "logrank_exact_p": getattr(claim, "logrank_exact_p", math.nan),
             "paper_p": claim.paper_p,
             "verdict": claim.verdict.symbol,
             "reason": claim.reason,
@@ -423,6 +426,14 @@ def p_text(value: Any) -> str:
     return "—" if value != value else f"{value:.2g}"
 
 
+def p_cell(line: Any) -> str:
+    """A table line's p: the verdict's, then, where capped runs made it a log-rank test, the same test by
+    permutation (``logrank_exact_p``; tables written before that column have none)."""
+    text = p_text(line.p_value)
+    exact = p_text(getattr(line, "logrank_exact_p", math.nan))
+    return text if exact == "—" else f"{text}; {exact} by permutation"
+
+
 def ablation_markdown(table: pd.DataFrame) -> str:
     """One Markdown table per claim: row, what it switches, ours (paper), p (paper), verdict."""
     parts = []
@@ -434,7 +445,7 @@ def ablation_markdown(table: pd.DataFrame) -> str:
         parts.append("| row | switched | ours | p | verdict |")
         parts.append("|---|---|---|---:|:---:|")
         for line in lines.itertuples(index=False):
-            parts.append(f"| {line.row} | {line.switches} | {line.ours} | {p_text(line.p_value)} | {line.verdict} |")
+            parts.append(f"| {line.row} | {line.switches} | {line.ours} | {p_cell(line)} | {line.verdict} |")
         parts.append("")
     return "\n".join(parts)
 
@@ -576,7 +587,7 @@ def readme_block(stems: Sequence[str | Path]) -> str:
                     cells.append("—")
                     continue
                 line = line.iloc[0]
-                cells.append(f"{line.ours} (p {p_text(line.p_value)}) {line.verdict}")
+                cells.append(f"{line.ours} (p {p_cell(line)}) {line.verdict}")
             parts.append(f"| `{row}` | " + " | ".join(cells) + " |")
         parts.append("")
     return "\n".join(parts).rstrip("\n") + "\n"
