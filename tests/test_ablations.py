@@ -354,5 +354,6 @@ def test_a_capped_claims_permutation_p_is_its_own_column_and_shown_beside_the_ve
     assert "| capped | s | 9 / 3 | 0.025; 0.1 by permutation | ✓ |" in md and "| free | s | 2 / 3 | 0.3 | ✗ |" in md
     rooms = read_ablation(Path(__file__).resolve().parent.parent / "chapters" / "ablations" / "exp1-four-rooms-amd")
     conv = rooms.claims[rooms.claims.metric == "convergence time (steps)"].set_index("row")
-    assert conv.loc["fairis", "logrank_exact_p"] == pytest.approx(0.1)  # 3 + 3, completely separated: 2 / 20
-    assert conv.drop("fairis").logrank_exact_p.isna().all()  # no capped agent, no log-rank test
+    capped = ["ppo_update", "fairis"]  # every PPO agent of these rows ran to its cap
+    assert conv.loc[capped, "logrank_exact_p"].tolist() == pytest.approx([0.1, 0.1])  # 3 + 3 separated: 2 / 20
+    assert conv.drop(capped).logrank_exact_p.isna().all()  # no capped agent, no log-rank test
