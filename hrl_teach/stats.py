@@ -298,7 +298,8 @@ def log_rank_permutation_p(
     )  # fmt: skip
     if exact:
         return float(result.pvalue), "exact"
-    # (b + 1) / (9,999 + 1): with no random split as extreme (b = 0) p sits at its floor, 1e-4, an upper bound.
+    # (b + 1) / (9,999 + 1): with no random split as extreme (b = 0) p sits at its floor, 1e-4; the sample cannot
+    # tell a smaller exact p from it.
     floor = result.pvalue * 10_000 < 1.5
     return float(result.pvalue), "9,999 random splits" + (", none as extreme" if floor else "")
 
