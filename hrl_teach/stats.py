@@ -269,6 +269,10 @@ def log_rank(times: Sequence[float], reached: Sequence[bool], groups: Sequence[A
     return float(chi2), float(p)
 
 
+#: Random splits a sampled permutation test draws; its smallest p is 1 / (this + 1).
+PERMUTATION_SAMPLES = 9_999
+
+
 def log_rank_permutation_p(
     times: Sequence[float], reached: Sequence[bool], groups: Sequence[Any], *, seed: int = 0
 ) -> tuple[float, str]:
@@ -294,14 +298,14 @@ def log_rank_permutation_p(
     exact = splits <= 100_000
     result = sps.permutation_test(
         samples, chi2, permutation_type="independent", vectorized=False, alternative="greater",
-        n_resamples=np.inf if exact else 9_999, rng=np.random.default_rng(seed),
+        n_resamples=np.inf if exact else PERMUTATION_SAMPLES, rng=np.random.default_rng(seed),
     )  # fmt: skip
     if exact:
         return float(result.pvalue), "exact"
-    # (b + 1) / (9,999 + 1): with no random split as extreme (b = 0) p sits at its floor, 1e-4; the sample cannot
-    # tell a smaller exact p from it.
-    floor = result.pvalue * 10_000 < 1.5
-    return float(result.pvalue), "9,999 random splits" + (", none as extreme" if floor else "")
+    # (b + 1) / (n + 1): with no random split as extreme (b = 0) p sits at its floor, 1 / (n + 1); the sample
+    # cannot tell a smaller exact p from it.
+    floor = result.pvalue * (PERMUTATION_SAMPLES + 1) < 1.5
+    return float(result.pvalue), f"{PERMUTATION_SAMPLES:,} random splits" + (", none as extreme" if floor else "")
 
 
 def with_capped_runs(

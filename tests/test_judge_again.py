@@ -10,6 +10,7 @@ import pytest
 
 from hrl_teach.experiments.ablations import retabulate
 from hrl_teach.experiments.measured import judge_again
+from hrl_teach.stats import _fmt_p
 
 CHAPTERS = Path(__file__).resolve().parent.parent / "chapters"
 FULL_SIZE = sorted(CHAPTERS.glob("full_size*/exp*"))
@@ -58,4 +59,4 @@ def test_the_readme_states_experiment_4s_permutation_p_from_the_committed_tables
     assert max(perm) > 0.05 > conv.p_value.max()  # what "does not survive" says
     # The column is the number the verdict's words give (the words are what the chapters show).
     for reason, p in zip(conv.reason, perm, strict=True):
-        assert f"p = {p:.3f})" in reason or f"p = {p:.1e})" in reason
+        assert f"p = {_fmt_p(p)})" in reason
