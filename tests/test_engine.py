@@ -152,6 +152,28 @@ def test_a_wide_condition_is_shared_out_whatever_its_estimated_cost(tmp_path):
     assert [t.label for t in engine.plan_tasks([sweep], tmp_path / "one", workers=1)] == ["sweep"]
 
 
+def test_the_authors_ppo_update_is_costed_as_dearer_and_shared_out(tmp_path):
+    """A large-obstacle ablation (default, fairis-but-ppo_update, fairis; five seeds, cap 100,000) trained its fairis
+    PPO condition (the authors' update, cap 200,000) as one task, costed like the default PPO's: one core trained it
+    alone for most of an hour. Costed at AUTHORS_UPDATE_COST times the default PPO's step, it is split in two."""
+    from hrl_teach.deep.ppo_config import ppo_preset
+
+    def ppo(name, cap, preset_name="paper"):
+        return Condition(name, [ppo_preset(preset_name, seed=s, step_cap=cap) for s in range(5)])
+
+    def oc(name):
+        return Condition(name, [replace(OC.configs[0], seed=s, step_cap=100_000) for s in range(5)])
+
+    authors = ppo("fairis-ppo", 200_000, "fairis")
+    assert engine.task_cost(authors.configs) == 5 * 200_000 * engine.STEP_COST["ppo"] * engine.AUTHORS_UPDATE_COST
+    assert 4 <= engine.AUTHORS_UPDATE_COST <= 6  # measured: 4.8 and 5.3 times the default PPO's step
+    rest = [oc("oc"), ppo("ppo", 100_000), oc("fairis-but-oc"), ppo("fairis-but-ppo", 100_000)]
+    labels = [t.label for t in engine.plan_tasks([*rest, authors], tmp_path / "a", workers=2)]
+    assert labels == ["oc", "ppo", "fairis-but-oc", "fairis-but-ppo", "fairis-ppo/agents-0-1", "fairis-ppo/agents-2-4"]
+    rollout = ppo("fairis-ppo", 200_000, "paper")  # the same cap on the default update: not a worker's share
+    assert [t.label for t in engine.plan_tasks([*rest, rollout], tmp_path / "b", workers=2)][-1] == "fairis-ppo"
+
+
 def test_checkpoints_come_every_two_percent_of_the_cap():
     assert engine.checkpoint_cadence(OC.configs) == 100  # at least 100 steps
     assert engine.checkpoint_cadence([preset("paper", step_cap=40_000)]) == 800

@@ -229,6 +229,14 @@ def _saved_plan(folder: Path, n_agents: int) -> list[tuple[int, int]] | None:
 #: estimate of a task's length, to start the longest first and to split a condition that would outlast the rest.
 STEP_COST = {"option_critic": 1.0, "ppo": 15.0}
 
+#: How many times :data:`STEP_COST` ``["ppo"]`` one agent-step of the authors' PPO update costs (``memory="windows"``,
+#: preset fairis: an update every 5 steps on up to 30 windows of 20 steps). Measured on the 2-core AMD EPYC VM,
+#: 2026-12-22, one thread, five agents on one_room_large_obstacle, two rounds: 4.8 and 5.3 times the default
+#: PPO's seconds per agent-step (10.5–11.0 ms against 2.0–2.3). Without it the engine took a fairis PPO condition,
+#: which runs to twice the cap, for one as short as the default's, and left it whole: one core trained it alone
+#: for most of an hour while the other idled.
+AUTHORS_UPDATE_COST = 5.0
+
 
 #: Fewest agents in a chunk that the engine splits off without need: the paper's seeds per condition. A batch
 #: is cheaper per agent than one agent alone (benchmarks/README_option_critic.md, 2026-12-20: Option-Critic at
@@ -237,11 +245,15 @@ MIN_CHUNK = 5
 
 
 def task_cost(configs: Sequence[Any]) -> float:
-    """Every agent's step cap times its trainer's :data:`STEP_COST`: how long a task is expected to take."""
+    """Every agent's step cap times its cost per step (:data:`STEP_COST` by trainer, times
+    :data:`AUTHORS_UPDATE_COST` for an agent on the authors' PPO update): how long a task is expected to take."""
     from hrl_teach.experiments import runner
 
-    caps = [_step_cap(c) or 0 for c in configs]
-    return sum(caps) * STEP_COST.get(runner._kind_of(configs), 1.0)
+    per_step = STEP_COST.get(runner._kind_of(configs), 1.0)
+    return sum(
+        (_step_cap(c) or 0) * per_step * (AUTHORS_UPDATE_COST if getattr(c, "memory", None) == "windows" else 1.0)
+        for c in configs
+    )
 
 
 def _chunk_counts(conditions: Sequence[Any], fixed: dict[int, int], workers: int) -> list[int]:
