@@ -19,6 +19,7 @@ import shutil
 import sys
 import tempfile
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -630,27 +631,46 @@ def _cmd_experiment(args: argparse.Namespace) -> int:
     return 0
 
 
-def _ablation_row_state(ablation: Any, scale: Any, folder: Path) -> str:
-    """An ablation row's training state, read from its folder without writing: new, finished, started (with how
-    far its conditions are), or holding another run."""
+def _ablation_plan(ablation: Any, rows: dict[str, Any], chosen: Sequence[str], out: Path, workers: int) -> Any:
+    """The chosen rows' conditions as the engine would train them together over ``workers`` (read only): per row,
+    :func:`~hrl_teach.experiments.engine.describe_condition_sets`'s rows (a condition another row trains is
+    ``served_by`` it, with that one's state)."""
     from hrl_teach.experiments.engine import describe_condition_sets
     from hrl_teach.experiments.paper import get_experiment
 
-    conditions = scale.configure(get_experiment(ablation.experiment).conditions(scale))
-    states = describe_condition_sets([(conditions, folder)])[0]
-    kinds = {row["state"] for row in states if "served_by" not in row}
+    module = get_experiment(ablation.experiment)
+    sets = [(rows[r].configure(module.conditions(rows[r])), out / r) for r in chosen]
+    return dict(zip(chosen, describe_condition_sets(sets, workers), strict=True))
+
+
+def _ablation_row_state(states: Sequence[dict[str, Any]]) -> str:
+    """An ablation row's training state from its conditions' (:func:`_ablation_plan`): new, finished, started (with
+    how far its conditions are), or holding another run."""
+    kinds = {row["state"] for row in states}
     if "another run" in kinds:
         return "holds another run: delete its folder to start it over"
     if kinds <= {"new"} or kinds <= {"finished"}:
         return kinds.pop() if kinds else "new"
     parts = []
     for row in states:
-        if "served_by" not in row:
-            done = row["state"]
-            if done == "started":
-                done = f"{row['trained'] / row['step_cap']:.0%} of its cap" if row["step_cap"] else "started"
-            parts.append(f"{row['condition']} {done}")
+        done = row["state"]
+        if done == "started":
+            done = f"{row['trained'] / row['step_cap']:.0%} of its cap" if row["step_cap"] else "started"
+        parts.append(f"{row['condition']} {done}")
     return "started: " + ", ".join(parts)
+
+
+def _ablation_split(plan: dict[str, Sequence[dict[str, Any]]], workers: int) -> str:
+    """One line: how many tasks the chosen rows leave to train over ``workers``, and which conditions are split."""
+    own = [
+        (row, c)
+        for row, conditions in plan.items()
+        for c in conditions
+        if "served_by" not in c and c["state"] != "finished"
+    ]
+    split = [f"{row} {c['condition']} in {c['tasks']} tasks" for row, c in own if c["tasks"] > 1]
+    where = f"{sum(c['tasks'] for _, c in own)} tasks to train on {workers} worker{'s' if workers > 1 else ''}"
+    return f"{where}: " + ("; ".join(split) if split else "every condition one task")
 
 
 def _cmd_ablation(args: argparse.Namespace) -> int:
@@ -710,10 +730,12 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
             where = f"mazes {', '.join(first.mazes)}"
         print(f"  {len(first.seeds)} seeds, cap {first.step_cap:,} steps{'; ' + where if where else ''}")
         out = ablation_folder(ablation, scale, args.out)
+        plan = _ablation_plan(ablation, rows, chosen, out, spec.n_workers)
         for row in rows:
             mark = "run" if row in chosen else "skip"
-            state = f" [{_ablation_row_state(ablation, rows[row], out / row)}]" if row in chosen else ""
+            state = f" [{_ablation_row_state(plan[row])}]" if row in chosen else ""
             print(f"  [{mark}] {row:<24} {row_words(row)}{state}")
+        print(f"  {_ablation_split(plan, spec.n_workers)}")
         return 0
     import torch
 

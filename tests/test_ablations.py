@@ -339,6 +339,25 @@ def test_ablation_dry_run_says_how_far_each_chosen_row_trained(tmp_path, capsys)
     assert sorted(tmp_path.rglob("*")) == before  # nothing written
 
 
+def test_an_ablation_dry_run_says_how_its_rows_are_shared_out_over_the_workers(tmp_path, capsys):
+    """The rows train as one pool: the dry run's last line gives the tasks and the split conditions, and a condition
+    that another row trains (fairis's Option-Critic is fairis-but-ppo_update's) takes that row's state."""
+    args = ["ablation", "exp1-one-room-paths", "--mazes", "one_room_large_obstacle", "--runs", "5"]
+    args += ["--step-cap", "100000", "--out", str(tmp_path), "--dry-run"]
+    assert main([*args, "--rows", "default", "fairis-but-ppo_update", "fairis", "--workers", "2"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == "  6 tasks to train on 2 workers: fairis ppo-one_room_large_obstacle in 2 tasks"
+    folder = tmp_path / "ablations" / "exp1-one-room-paths-one_room_large_obstacle-paper-5runs-custom"
+    oc = folder / "fairis-but-ppo_update" / "oc-one_room_large_obstacle"
+    oc.mkdir(parents=True)
+    (oc / "progress.json").write_text(json.dumps({"steps": 100_000, "finished": True}))
+    assert main([*args, "--rows", "fairis-but-ppo_update", "fairis", "--workers", "1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    fairis = next(line for line in lines if line.startswith("  [run] fairis "))
+    assert fairis.endswith("[started: oc-one_room_large_obstacle finished, ppo-one_room_large_obstacle new]")
+    assert lines[-1] == "  2 tasks to train on 1 worker: every condition one task"
+
+
 def test_a_capped_claims_permutation_p_is_its_own_column_and_shown_beside_the_verdicts_p():
     """``logrank_exact_p`` travels into the ablation table; its Markdown shows it only where it exists."""
     from hrl_teach.experiments.ablations import ablation_markdown, read_ablation
