@@ -378,13 +378,15 @@ def test_a_capped_claims_permutation_p_is_its_own_column_and_shown_beside_the_ve
     assert conv.drop(capped).logrank_exact_p.isna().all()  # no capped agent, no log-rank test
 
 
-def test_the_five_seed_ablation_repeats_the_three_seed_agents_bit_for_bit():
-    """Seeds 0-2 trained in a batch of five are the agents of the 3-seed table (the same CPU): steps and paths."""
+@pytest.mark.parametrize("maze", ["small_obstacles", "large_obstacle"])
+def test_the_five_seed_ablation_repeats_the_three_seed_agents_bit_for_bit(maze):
+    """Seeds 0-2 trained in a batch of five are the agents of the 3-seed table (the same CPU): steps and paths.
+    (The large obstacle's fairis PPO agents trained as two tasks, seeds 0-1 and 2-4, beside each other.)"""
     from hrl_teach.experiments.ablations import read_ablation
 
     folder = Path(__file__).resolve().parent.parent / "chapters" / "ablations"
-    five = read_ablation(folder / "exp1-one-room-paths-small_obstacles-amd-5seeds").agents
-    three = read_ablation(folder / "exp1-one-room-paths-small_obstacles-amd").agents
+    five = read_ablation(folder / f"exp1-one-room-paths-{maze}-amd-5seeds").agents
+    three = read_ablation(folder / f"exp1-one-room-paths-{maze}-amd").agents
     both = five.merge(three, on=["row", "algorithm", "seed"], suffixes=("_5", "_3"))
     assert len(both) == 18 and set(both.row) == {"default", "fairis-but-ppo_update", "fairis"}
     for column in ("convergence_steps", "best_length", "episodes", "final_epsilon"):
