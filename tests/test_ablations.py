@@ -378,17 +378,25 @@ def test_a_capped_claims_permutation_p_is_its_own_column_and_shown_beside_the_ve
     assert conv.drop(capped).logrank_exact_p.isna().all()  # no capped agent, no log-rank test
 
 
-@pytest.mark.parametrize("maze", ["small_obstacles", "large_obstacle"])
-def test_the_five_seed_ablation_repeats_the_three_seed_agents_bit_for_bit(maze):
+@pytest.mark.parametrize(
+    ("stem", "rows"),
+    [
+        ("exp1-one-room-paths-small_obstacles-amd", {"default", "fairis-but-ppo_update", "fairis"}),
+        ("exp1-one-room-paths-large_obstacle-amd", {"default", "fairis-but-ppo_update", "fairis"}),
+        ("exp1-four-rooms-amd", {"default", "fairis-but-ppo_update"}),
+    ],
+)
+def test_the_five_seed_ablation_repeats_the_three_seed_agents_bit_for_bit(stem, rows):
     """Seeds 0-2 trained in a batch of five are the agents of the 3-seed table (the same CPU): steps and paths.
-    (The large obstacle's fairis PPO agents trained as two tasks, seeds 0-1 and 2-4, beside each other.)"""
+    Some five-seed PPO conditions trained as two tasks (seeds 0-1 and 2-4) side by side; on four rooms PPO's runs
+    are up to 142,948 steps long, where issue 9 saw a batch change a seed's convergence by 1,017 steps."""
     from hrl_teach.experiments.ablations import read_ablation
 
     folder = Path(__file__).resolve().parent.parent / "chapters" / "ablations"
-    five = read_ablation(folder / f"exp1-one-room-paths-{maze}-amd-5seeds").agents
-    three = read_ablation(folder / f"exp1-one-room-paths-{maze}-amd").agents
+    five = read_ablation(folder / f"{stem}-5seeds").agents
+    three = read_ablation(folder / stem).agents
     both = five.merge(three, on=["row", "algorithm", "seed"], suffixes=("_5", "_3"))
-    assert len(both) == 18 and set(both.row) == {"default", "fairis-but-ppo_update", "fairis"}
+    assert len(both) == 6 * len(rows) and set(both.row) == rows
     for column in ("convergence_steps", "best_length", "episodes", "final_epsilon"):
         assert both[f"{column}_5"].equals(both[f"{column}_3"]), column  # NaN (OC has no ε) equal to NaN
     assert sorted(five.seed.unique()) == [0, 1, 2, 3, 4]
