@@ -400,3 +400,56 @@ def test_the_five_seed_ablation_repeats_the_three_seed_agents_bit_for_bit(stem, 
     for column in ("convergence_steps", "best_length", "episodes", "final_epsilon"):
         assert both[f"{column}_5"].equals(both[f"{column}_3"]), column  # NaN (OC has no ε) equal to NaN
     assert sorted(five.seed.unique()) == [0, 1, 2, 3, 4]
+
+
+def test_joining_the_three_seed_table_with_the_five_seed_one_gives_the_five_seed_table_byte_for_byte(tmp_path):
+    """join_ablations takes seeds 0-2 from the 3-seed table, 3-4 from the 5-seed one (checking that the two hold the
+    same seeds 0-2), judges every row again: the 5-seed table that training wrote, to the byte."""
+    from hrl_teach.experiments.ablations import join_ablations, read_ablation
+
+    folder = Path(__file__).resolve().parent.parent / "chapters" / "ablations"
+    five = folder / "exp1-one-room-paths-large_obstacle-amd-5seeds"
+    rows = read_ablation(five).about["rows"]
+    joined = join_ablations([folder / "exp1-one-room-paths-large_obstacle-amd", five], tmp_path / "j", range(5), rows)
+    for suffix in (".csv", ".md", "-tables.csv", "-agents.csv"):
+        assert (tmp_path / f"j{suffix}").read_bytes() == five.with_name(five.name + suffix).read_bytes(), suffix
+    assert joined.about["joined"] == ["exp1-one-room-paths-large_obstacle-amd", five.name]
+    assert joined.about["scale"]["seeds"] == [0, 1, 2, 3, 4]
+    assert joined.about["trained"]["fairis"] == "2026-12-21, 2026-12-22"
+    every = "default, fairis-but-ppo_update, fairis"  # seeds 0-2 trained on the 21st, 3-4 on the 22nd
+    assert joined.provenance().startswith(f"rows trained 2026-12-21 ({every}), 2026-12-22 ({every}) on AMD EPYC")
+
+
+def test_joining_refuses_two_different_agents_for_one_seed_and_a_seed_no_part_holds(tmp_path):
+    from hrl_teach.experiments.ablations import join_ablations
+
+    folder = Path(__file__).resolve().parent.parent / "chapters" / "ablations"
+    three = folder / "exp1-one-room-paths-small_obstacles-amd"
+    forged = tmp_path / "forged"  # the same table, one agent's best path changed: another run, not the same agent
+    for suffix in (".csv", ".json", "-tables.csv"):
+        forged.with_name(forged.name + suffix).write_bytes(three.with_name(three.name + suffix).read_bytes())
+    agents = pd.read_csv(three.with_name(three.name + "-agents.csv"))
+    agents.loc[(agents.row == "fairis") & (agents.seed == 1) & (agents.algorithm == "PPO"), "best_length"] += 1
+    agents.to_csv(forged.with_name("forged-agents.csv"), index=False)
+    with pytest.raises(UserError, match=r"hold different agents for .*'row': 'fairis'.*'seed': 1.* \(best_length\)"):
+        join_ablations([three, forged], tmp_path / "j", range(3))
+    with pytest.raises(UserError, match=r"no part holds row 'default', oc-one_room_small_obstacles, seed\(s\) \[3\]"):
+        join_ablations([three], tmp_path / "j", range(4))
+    four = folder / "exp1-four-rooms-amd"  # another ablation
+    with pytest.raises(UserError, match="different ablations or caps"):
+        join_ablations([three, four], tmp_path / "j", range(3))
+    assert not (tmp_path / "j.csv").exists()  # nothing written by a refused join
+
+
+def test_a_results_folder_reads_as_an_ablation_stem(tmp_path):
+    from hrl_teach.experiments.ablations import read_ablation
+
+    folder = Path(__file__).resolve().parent.parent / "chapters" / "ablations"
+    stem = folder / "exp1-four-rooms-amd-5seeds"
+    run = tmp_path / "exp1-four-rooms-paper-custom"
+    run.mkdir()
+    for suffix, name in ((".csv", "ablation.csv"), (".json", "ablation.json"), ("-tables.csv", "tables.csv"),
+                         ("-agents.csv", "agents.csv")):  # fmt: skip
+        (run / name).write_bytes(stem.with_name(stem.name + suffix).read_bytes())
+    a, b = read_ablation(run), read_ablation(stem)
+    assert a.claims.equals(b.claims) and a.tables.equals(b.tables) and a.agents.equals(b.agents) and a.about == b.about

@@ -47,6 +47,7 @@ __all__ = [
     "ablation_folder",
     "ablation_rows",
     "get_ablation",
+    "join_ablations",
     "read_ablation",
     "retabulate",
     "row_words",
@@ -353,6 +354,100 @@ def retabulate(stem: str | Path) -> pd.DataFrame:
     return table
 
 
+def join_ablations(
+    parts: Sequence[str | Path], out: str | Path, seeds: Sequence[int], rows: Sequence[str] | None = None
+) -> MeasuredAblation:
+    """One measured ablation from several of the same ablation and cap (:func:`read_ablation` stems), over ``seeds``.
+
+    Each agent (row, condition, seed) is taken from the first part that holds it; where a later part holds it too,
+    the two must be the same agent in every column but its batch position ``agent`` (an agent computes alone,
+    whatever its batch: a part trained with other seeds beside it gives the same bytes), else
+    :class:`~hrl_teach.errors.UserError`. ``rows`` (default: every row of any part, in order of first appearance)
+    must each have every condition at every seed. Agents are renumbered by seed; each row's claims and paper table
+    are computed again by the experiment (as :func:`run_ablation` does); ``trained`` keeps every date a row's agents
+    were trained on and ``joined`` names the parts. Writes ``out`` + ``.csv``, ``.md``, ``.json``, ``-tables.csv``,
+    ``-agents.csv``.
+    """
+    from hrl_teach.experiments.paper import get_experiment
+
+    measured = [read_ablation(part) for part in parts]
+    if not measured:
+        raise UserError("join_ablations needs at least one part")
+    names = {m.about.get("ablation") for m in measured}
+    caps = {m.about.get("scale", {}).get("step_cap") for m in measured}
+    if len(names) != 1 or len(caps) != 1:
+        raise UserError(f"the parts are of different ablations or caps ({sorted(map(str, names | caps))}); join one")
+    step_cap = int(next(iter(caps)))
+    if any(m.agents.empty for m in measured):
+        raise UserError("every part needs its agents (-agents.csv, or agents.csv in a results folder): they are joined")
+    columns = list(measured[0].agents.columns)
+    for part, m in zip(parts, measured, strict=True):
+        if sorted(m.agents.columns) != sorted(columns):
+            raise UserError(f"the agents of {part} have other columns than those of {parts[0]}; copy them anew")
+    rows = list(rows) if rows is not None else list(dict.fromkeys(r for m in measured for r in m.about["rows"]))
+    key = ["row", "condition", "seed"]
+    chosen: dict[tuple, pd.Series] = {}
+    source: dict[str, set[int]] = {row: set() for row in rows}
+    for i, m in enumerate(measured):
+        agents = m.agents[m.agents.row.isin(rows) & m.agents.seed.isin(list(seeds))]
+        for _, agent in agents[columns].iterrows():
+            k = tuple(agent[c] for c in key)
+            if k not in chosen:
+                chosen[k] = agent
+                source[agent["row"]].add(i)
+                continue
+            first, again = chosen[k].drop("agent"), agent.drop("agent")
+            if not first.equals(again):
+                differs = [c for c in first.index if not pd.Series([first[c]]).equals(pd.Series([again[c]]))]
+                raise UserError(
+                    f"{parts[i]} and an earlier part hold different agents for {dict(zip(key, k, strict=True))} "
+                    f"({', '.join(differs)}): not the same run; join parts trained by the same code on one CPU type"
+                )
+    joined = pd.DataFrame(list(chosen.values())).reset_index(drop=True)
+    for row in rows:
+        here = joined[joined.row == row]
+        for condition, group in here.groupby("condition"):
+            lacking = sorted(set(seeds) - set(group.seed))
+            if lacking:
+                raise UserError(f"no part holds row {row!r}, {condition}, seed(s) {lacking}; train them first")
+        if here.empty:
+            raise UserError(f"no part holds row {row!r} at seeds {list(seeds)}")
+    joined = joined.sort_values(["row", "condition", "seed"], key=lambda c: c.map(rows.index) if c.name == "row" else c)
+    joined["agent"] = joined.groupby(["row", "condition"]).cumcount()
+    joined = joined.astype({c: measured[0].agents[c].dtype for c in columns})
+    ablation = get_ablation(next(iter(names)))
+    module = get_experiment(ablation.experiment)
+    lines, tables = [], []
+    for row in rows:
+        agents = blank_labels_restored(joined[joined.row == row].drop(columns="row"))
+        lines += _table_lines(ablation, row, module.claims(agents), len(seeds), step_cap)
+        table = module.paper_table(agents)
+        tables.append(table.assign(row=row)[["row", *table.columns]])
+    table = pd.DataFrame(lines)
+    first_about = measured[0].about
+    about = {
+        "ablation": ablation.name,
+        "question": ablation.question,
+        "rows": rows,
+        "written": datetime.date.today().isoformat(),
+        "scale": {**first_about["scale"], "seeds": sorted(int(s) for s in seeds)},
+        "trained": {
+            row: ", ".join(sorted({d for i in source[row] for d in str(measured[i].about["trained"][row]).split(", ")}))
+            for row in rows
+        },
+        "machines": sorted({line for m in measured for line in m.about.get("machines", [])}),
+        "joined": [Path(part).name for part in parts],
+    }
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out.with_name(out.name + ".csv"), index=False)
+    out.with_name(out.name + ".md").write_text(ablation_markdown(table), encoding="utf-8")
+    out.with_name(out.name + ".json").write_text(json.dumps(about, indent=1), encoding="utf-8")
+    pd.concat(tables, ignore_index=True).to_csv(out.with_name(out.name + "-tables.csv"), index=False)
+    joined[columns].to_csv(out.with_name(out.name + "-agents.csv"), index=False)
+    return read_ablation(out)
+
+
 def blank_labels_restored(agents: pd.DataFrame) -> pd.DataFrame:
     """Agents read back from CSV with experiment 1's empty ``size`` label (Option-Critic's) restored: CSV reads it as
     NaN, and the claims select the main agents by ``size in ("", "V4")``."""
@@ -496,12 +591,13 @@ class MeasuredAblation:
         return f"{self._when()} on {machines}; {which}, cap {scale.get('step_cap', 0):,} steps"
 
     def _when(self) -> str:
-        """``measured <date>``, or per date the rows trained then when they trained on several days."""
-        trained = {row: day for row, day in self.about.get("trained", {}).items() if day}
-        days = sorted(set(trained.values()))
+        """``measured <date>``, or per date the rows trained then when they trained on several days (a joined row,
+        :func:`join_ablations`, lists each of its days)."""
+        trained = {row: str(days).split(", ") for row, days in self.about.get("trained", {}).items() if days}
+        days = sorted({day for row_days in trained.values() for day in row_days})
         if len(days) < 2:
             return f"measured {days[0] if days else self.about.get('written')}"
-        parts = [f"{day} ({', '.join(row for row, d in trained.items() if d == day)})" for day in days]
+        parts = [f"{day} ({', '.join(row for row, d in trained.items() if day in d)})" for day in days]
         return "rows trained " + ", ".join(parts)
 
 
@@ -510,27 +606,32 @@ def read_ablation(stem: str | Path) -> MeasuredAblation:
 
     ``stem`` is a path without suffix, e.g. ``Path("ablations") / "exp2"`` (``chapters/ablations``). The files are
     an ablation folder's ``ablation.csv``, ``ablation.json``, ``tables.csv`` and ``agents.csv`` under these names
-    (:func:`run_ablation` writes them).
+    (:func:`run_ablation` writes them); ``stem`` may also be that folder itself.
     """
     stem = Path(stem)
+    if (stem / "ablation.csv").is_file():  # a results folder, as run_ablation wrote it
+        names = {"": "ablation.csv", "about": "ablation.json", "tables": "tables.csv", "agents": "agents.csv"}
+        return _read_ablation_files(stem, {k: stem / v for k, v in names.items()})
+    names = {"": ".csv", "about": ".json", "tables": "-tables.csv", "agents": "-agents.csv"}
+    return _read_ablation_files(stem, {k: stem.with_name(stem.name + v) for k, v in names.items()})
+
+
+def _read_ablation_files(stem: Path, files: dict[str, Path]) -> MeasuredAblation:
     try:
-        claims = pd.read_csv(stem.with_name(stem.name + ".csv"))
-        about = json.loads(stem.with_name(stem.name + ".json").read_text(encoding="utf-8"))
+        claims = pd.read_csv(files[""])
+        about = json.loads(files["about"].read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise UserError(f"cannot read the ablation {stem}: {exc}; copy it from its results folder first") from None
     missing = [c for c in ("row", "claim", "metric", "ours", "p_value", "verdict") if c not in claims]
     if missing:
-        raise UserError(f"{stem}.csv is not an ablation table (no {', '.join(missing)}); copy ablation.csv there")
+        raise UserError(f"{files['']} is not an ablation table (no {', '.join(missing)}); copy ablation.csv there")
     pairs = claims["ours"].astype(str).str.replace(",", "").str.split(" / ", expand=True)
     if pairs.shape[1] == 2:
         claims["first"] = pd.to_numeric(pairs[0], errors="coerce")
         claims["second"] = pd.to_numeric(pairs[1], errors="coerce")
     else:
         claims["first"] = claims["second"] = float("nan")
-    optional = []
-    for part in ("tables", "agents"):
-        path = stem.with_name(f"{stem.name}-{part}.csv")
-        optional.append(pd.read_csv(path) if path.exists() else pd.DataFrame())
+    optional = [pd.read_csv(files[part]) if files[part].exists() else pd.DataFrame() for part in ("tables", "agents")]
     return MeasuredAblation(claims, *optional, about)
 
 
