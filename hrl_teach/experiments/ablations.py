@@ -384,7 +384,7 @@ def join_ablations(
     for part, m in zip(parts, measured, strict=True):
         if sorted(m.agents.columns) != sorted(columns):
             raise UserError(f"the agents of {part} have other columns than those of {parts[0]}; copy them anew")
-    rows = list(rows) if rows is not None else list(dict.fromkeys(r for m in measured for r in m.about["rows"]))
+    rows = list(rows) if rows is not None else list(dict.fromkeys(r for m in measured for r in m.about.get("rows", [])))
     key = ["row", "condition", "seed"]
     chosen: dict[tuple, pd.Series] = {}
     source: dict[str, set[int]] = {row: set() for row in rows}
@@ -414,7 +414,10 @@ def join_ablations(
             raise UserError(f"no part holds row {row!r} at seeds {list(seeds)}")
     joined = joined.sort_values(["row", "condition", "seed"], key=lambda c: c.map(rows.index) if c.name == "row" else c)
     joined["agent"] = joined.groupby(["row", "condition"]).cumcount()
-    joined = joined.astype({c: measured[0].agents[c].dtype for c in columns})
+    try:  # the columns' types as read (rows gathered one by one come back as objects)
+        joined = joined.astype({c: measured[0].agents[c].dtype for c in columns})
+    except (TypeError, ValueError):  # a part has values the first one's type cannot hold (e.g. NaN in integers)
+        joined = joined.infer_objects()
     ablation = get_ablation(next(iter(names)))
     module = get_experiment(ablation.experiment)
     lines, tables = [], []
@@ -431,10 +434,7 @@ def join_ablations(
         "rows": rows,
         "written": datetime.date.today().isoformat(),
         "scale": {**first_about["scale"], "seeds": sorted(int(s) for s in seeds)},
-        "trained": {
-            row: ", ".join(sorted({d for i in source[row] for d in str(measured[i].about["trained"][row]).split(", ")}))
-            for row in rows
-        },
+        "trained": {row: ", ".join(sorted({d for i in source[row] for d in _days(measured[i], row)})) for row in rows},
         "machines": sorted({line for m in measured for line in m.about.get("machines", [])}),
         "joined": [Path(part).name for part in parts],
     }
@@ -446,6 +446,11 @@ def join_ablations(
     pd.concat(tables, ignore_index=True).to_csv(out.with_name(out.name + "-tables.csv"), index=False)
     joined[columns].to_csv(out.with_name(out.name + "-agents.csv"), index=False)
     return read_ablation(out)
+
+
+def _days(measured: MeasuredAblation, row: str) -> list[str]:
+    """The days ``row`` of a measured ablation trained on (its ``trained`` entry, one day or several)."""
+    return [day for day in str(measured.about.get("trained", {}).get(row) or "").split(", ") if day]
 
 
 def blank_labels_restored(agents: pd.DataFrame) -> pd.DataFrame:
