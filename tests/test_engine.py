@@ -154,8 +154,8 @@ def test_a_wide_condition_is_shared_out_whatever_its_estimated_cost(tmp_path):
 
 def test_the_authors_ppo_update_is_costed_as_dearer_and_shared_out(tmp_path):
     """A large-obstacle ablation (default, fairis-but-ppo_update, fairis; five seeds, cap 100,000) trained its fairis
-    PPO condition (the authors' update, cap 200,000) as one task, costed like the default PPO's: one core trained it
-    alone for most of an hour. Costed at AUTHORS_UPDATE_COST times the default PPO's step, it is split in two."""
+    PPO condition (the authors' update, cap 200,000) as one task, costed like the default PPO's: one core would have
+    trained it alone for about two hours. Costed at AUTHORS_UPDATE_COST times the default PPO's step, it is split."""
     from hrl_teach.deep.ppo_config import ppo_preset
 
     def ppo(name, cap, preset_name="paper"):

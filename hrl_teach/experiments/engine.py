@@ -233,8 +233,8 @@ STEP_COST = {"option_critic": 1.0, "ppo": 15.0}
 #: preset fairis: an update every 5 steps on up to 30 windows of 20 steps). Measured on the 2-core AMD EPYC VM,
 #: 2026-12-22, one thread, five agents on one_room_large_obstacle, two rounds: 4.8 and 5.3 times the default
 #: PPO's seconds per agent-step (10.5–11.0 ms against 2.0–2.3). Without it the engine took a fairis PPO condition,
-#: which runs to twice the cap, for one as short as the default's, and left it whole: one core trained it alone
-#: for most of an hour while the other idled.
+#: which runs to twice the cap, for one as short as the default's, and left it whole: five agents in one task that
+#: one core would have trained alone for about two hours while the other idled (split, 31 and 26 minutes).
 AUTHORS_UPDATE_COST = 5.0
 
 
