@@ -227,6 +227,8 @@ def _saved_plan(folder: Path, n_agents: int) -> list[tuple[int, int]] | None:
 #: Relative cost of one agent-step, by trainer (measured on the 2-core development VM, 2026-12-20: PPO with the
 #: paper's 1.3 M-parameter network about 180 agent-steps/s per core, Option-Critic 2,000–4,000): the engine's
 #: estimate of a task's length, to start the longest first and to split a condition that would outlast the rest.
+#: On the AMD EPYC VM (2026-12-22, one thread, five agents on one_room_large_obstacle) the ratio was 6.8–9.9: an
+#: estimate of the order of tasks and of when to split, not a timing of every CPU.
 STEP_COST = {"option_critic": 1.0, "ppo": 15.0}
 
 #: How many times :data:`STEP_COST` ``["ppo"]`` one agent-step of the authors' PPO update costs (``memory="windows"``,
