@@ -635,11 +635,10 @@ def _ablation_plan(ablation: Any, rows: dict[str, Any], chosen: Sequence[str], o
     """The chosen rows' conditions as the engine would train them together over ``workers`` (read only): per row,
     :func:`~hrl_teach.experiments.engine.describe_condition_sets`'s rows (a condition another row trains is
     ``served_by`` it, with that one's state)."""
+    from hrl_teach.experiments.ablations import ablation_jobs
     from hrl_teach.experiments.engine import describe_condition_sets
-    from hrl_teach.experiments.paper import get_experiment
 
-    module = get_experiment(ablation.experiment)
-    sets = [(rows[r].configure(module.conditions(rows[r])), out / r) for r in chosen]
+    sets = [job.condition_set() for job in ablation_jobs(ablation, rows, chosen, out)]
     return dict(zip(chosen, describe_condition_sets(sets, workers), strict=True))
 
 
@@ -759,12 +758,12 @@ def _cmd_ablation(args: argparse.Namespace) -> int:
 
 def _print_plan(numbers: list[int], scale: Any, out: str | None, workers: int) -> None:
     """What ``experiment`` would train (``--dry-run``): each condition, its agents, state and tasks, the totals."""
-    from hrl_teach.experiments.base import default_results_dir
+    from hrl_teach.experiments.base import ExperimentJob, default_results_dir
     from hrl_teach.experiments.engine import describe_condition_sets
     from hrl_teach.experiments.paper import EXPERIMENTS, get_experiment
 
     modules = [get_experiment(n) for n in numbers]
-    sets = [(scale.configure(m.conditions(scale)), default_results_dir(m.NAME, scale, out)) for m in modules]
+    sets = [ExperimentJob(m, scale, default_results_dir(m.NAME, scale, out)).condition_set() for m in modules]
     names = {"option_critic": "Option-Critic", "ppo": "PPO"}
     to_train: dict[str, int] = {}
     conditions = agents = 0

@@ -45,6 +45,7 @@ __all__ = [
     "AblationResult",
     "MeasuredAblation",
     "ablation_folder",
+    "ablation_jobs",
     "ablation_rows",
     "get_ablation",
     "join_ablations",
@@ -265,16 +266,13 @@ def run_ablation(
     paper table: per condition the seeds, how many converged and the means), ``agents.csv`` (every agent
     of every row) and ``ablation.json`` (the scale, date and machines).
     """
-    from hrl_teach.experiments.paper import get_experiment
-
     ablation = name if isinstance(name, Ablation) else get_ablation(name)
     base = base or Scale.paper()
     out = Path(out_dir) if out_dir is not None else ablation_folder(ablation, base)
     all_rows = ablation_rows(ablation, base)
     chosen = list(all_rows) if rows is None else list(rows)
     check_rows(ablation, all_rows, chosen)
-    module = get_experiment(ablation.experiment)
-    jobs = [ExperimentJob(module, all_rows[r], out / r) for r in chosen]
+    jobs = ablation_jobs(ablation, all_rows, chosen, out)
     results = run_experiments(jobs, progress=progress)
     table = pd.DataFrame(
         [
@@ -284,13 +282,12 @@ def run_ablation(
         ]
     )
     out.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out / "ablation.csv", index=False)
-    for name in ("paper_table", "agents"):  # every row's table, stacked under a leading "row" column
+    files = _folder_files(out)
+    _write_table(files, table)
+    for name, key in (("paper_table", "tables"), ("agents", "agents")):  # every row's, under a leading "row" column
         frames = [getattr(result, name).assign(row=row) for row, result in zip(chosen, results, strict=True)]
         stacked = pd.concat(frames, ignore_index=True)
-        file = "tables.csv" if name == "paper_table" else "agents.csv"
-        stacked[["row", *frames[0].columns[:-1]]].to_csv(out / file, index=False)
-    (out / "ablation.md").write_text(ablation_markdown(table), encoding="utf-8")
+        stacked[["row", *frames[0].columns[:-1]]].to_csv(files[key], index=False)
     about = {
         "ablation": ablation.name,
         "question": ablation.question,
@@ -300,8 +297,58 @@ def run_ablation(
         "trained": {row: _last_trained(out / row) for row in chosen},
         "machines": sorted({line for row in chosen for line in _machines(out / row)}),
     }
-    (out / "ablation.json").write_text(json.dumps(about, indent=1), encoding="utf-8")
+    files["about"].write_text(json.dumps(about, indent=1), encoding="utf-8")
     return AblationResult(ablation, table, out)
+
+
+def ablation_jobs(ablation: Ablation, all_rows: dict[str, Scale], chosen: Sequence[str], out: Path) -> list:
+    """The chosen rows of ``ablation`` as experiment jobs, row ``r`` in ``out/r`` (as :func:`run_ablation` trains
+    them, one pool; the CLI's dry run describes the same jobs)."""
+    from hrl_teach.experiments.paper import get_experiment
+
+    module = get_experiment(ablation.experiment)
+    return [ExperimentJob(module, all_rows[r], Path(out) / r) for r in chosen]
+
+
+#: The files of a measured ablation in a results folder (:func:`run_ablation`) and beside the chapters (a stem).
+_FOLDER_FILES = {
+    "claims": "ablation.csv",
+    "markdown": "ablation.md",
+    "about": "ablation.json",
+    "tables": "tables.csv",
+    "agents": "agents.csv",
+}
+_STEM_SUFFIXES = {
+    "claims": ".csv",
+    "markdown": ".md",
+    "about": ".json",
+    "tables": "-tables.csv",
+    "agents": "-agents.csv",
+}
+
+
+def _folder_files(folder: Path) -> dict[str, Path]:
+    """The paths of a measured ablation's files in its results folder."""
+    return {k: Path(folder) / name for k, name in _FOLDER_FILES.items()}
+
+
+def _ablation_files(stem: str | Path) -> dict[str, Path]:
+    """The paths of a measured ablation's files: ``stem`` a results folder, or a stem (``chapters/ablations/x``)."""
+    stem = Path(stem)
+    if (stem / _FOLDER_FILES["claims"]).is_file():
+        return _folder_files(stem)
+    return {k: stem.with_name(stem.name + suffix) for k, suffix in _STEM_SUFFIXES.items()}
+
+
+def _write_table(files: dict[str, Path], table: pd.DataFrame) -> None:
+    """The claims table as CSV and as Markdown (:func:`ablation_markdown`)."""
+    table.to_csv(files["claims"], index=False)
+    files["markdown"].write_text(ablation_markdown(table), encoding="utf-8")
+
+
+def _row_agents(agents: pd.DataFrame, row: str) -> pd.DataFrame:
+    """One row's agents without the ``row`` column, as its experiment's ``claims`` and ``paper_table`` take them."""
+    return blank_labels_restored(agents[agents["row"] == row].drop(columns="row"))
 
 
 def _table_lines(ablation: Ablation, row: str, claims: pd.DataFrame, seeds: int, step_cap: int) -> list[dict]:
@@ -344,13 +391,11 @@ def retabulate(stem: str | Path) -> pd.DataFrame:
     old = measured.claims.set_index("row")
     lines = []
     for row in measured.about["rows"]:
-        agents = blank_labels_restored(measured.agents[measured.agents["row"] == row].drop(columns="row"))
         first = old.loc[[row]].iloc[0]
-        lines += _table_lines(ablation, row, module.claims(agents), int(first.seeds), int(first.step_cap))
+        claims = module.claims(_row_agents(measured.agents, row))
+        lines += _table_lines(ablation, row, claims, int(first.seeds), int(first.step_cap))
     table = pd.DataFrame(lines)
-    stem = Path(stem)
-    table.to_csv(stem.with_name(stem.name + ".csv"), index=False)
-    stem.with_name(stem.name + ".md").write_text(ablation_markdown(table), encoding="utf-8")
+    _write_table(_ablation_files(stem), table)
     return table
 
 
@@ -422,7 +467,7 @@ def join_ablations(
     module = get_experiment(ablation.experiment)
     lines, tables = [], []
     for row in rows:
-        agents = blank_labels_restored(joined[joined.row == row].drop(columns="row"))
+        agents = _row_agents(joined, row)
         lines += _table_lines(ablation, row, module.claims(agents), len(seeds), step_cap)
         table = module.paper_table(agents)
         tables.append(table.assign(row=row)[["row", *table.columns]])
@@ -434,23 +479,28 @@ def join_ablations(
         "rows": rows,
         "written": datetime.date.today().isoformat(),
         "scale": {**first_about["scale"], "seeds": sorted(int(s) for s in seeds)},
-        "trained": {row: ", ".join(sorted({d for i in source[row] for d in _days(measured[i], row)})) for row in rows},
+        "trained": {
+            row: ", ".join(
+                sorted({d for i in source[row] for d in _days(measured[i].about.get("trained", {}).get(row))})
+            )
+            for row in rows
+        },
         "machines": sorted({line for m in measured for line in m.about.get("machines", [])}),
         "joined": [Path(part).name for part in parts],
     }
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    table.to_csv(out.with_name(out.name + ".csv"), index=False)
-    out.with_name(out.name + ".md").write_text(ablation_markdown(table), encoding="utf-8")
-    out.with_name(out.name + ".json").write_text(json.dumps(about, indent=1), encoding="utf-8")
-    pd.concat(tables, ignore_index=True).to_csv(out.with_name(out.name + "-tables.csv"), index=False)
-    joined[columns].to_csv(out.with_name(out.name + "-agents.csv"), index=False)
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    files = _ablation_files(out)
+    _write_table(files, table)
+    files["about"].write_text(json.dumps(about, indent=1), encoding="utf-8")
+    pd.concat(tables, ignore_index=True).to_csv(files["tables"], index=False)
+    joined[columns].to_csv(files["agents"], index=False)
     return read_ablation(out)
 
 
-def _days(measured: MeasuredAblation, row: str) -> list[str]:
-    """The days ``row`` of a measured ablation trained on (its ``trained`` entry, one day or several)."""
-    return [day for day in str(measured.about.get("trained", {}).get(row) or "").split(", ") if day]
+def _days(trained: Any) -> list[str]:
+    """The days of one row's ``trained`` entry in ``ablation.json``: one day, or several joined by ", " (a joined
+    row, :func:`join_ablations`); none for an empty entry."""
+    return [day for day in str(trained or "").split(", ") if day]
 
 
 def blank_labels_restored(agents: pd.DataFrame) -> pd.DataFrame:
@@ -598,7 +648,7 @@ class MeasuredAblation:
     def _when(self) -> str:
         """``measured <date>``, or per date the rows trained then when they trained on several days (a joined row,
         :func:`join_ablations`, lists each of its days)."""
-        trained = {row: str(days).split(", ") for row, days in self.about.get("trained", {}).items() if days}
+        trained = {row: _days(days) for row, days in self.about.get("trained", {}).items() if _days(days)}
         days = sorted({day for row_days in trained.values() for day in row_days})
         if len(days) < 2:
             return f"measured {days[0] if days else self.about.get('written')}"
@@ -613,23 +663,17 @@ def read_ablation(stem: str | Path) -> MeasuredAblation:
     an ablation folder's ``ablation.csv``, ``ablation.json``, ``tables.csv`` and ``agents.csv`` under these names
     (:func:`run_ablation` writes them); ``stem`` may also be that folder itself.
     """
-    stem = Path(stem)
-    if (stem / "ablation.csv").is_file():  # a results folder, as run_ablation wrote it
-        names = {"": "ablation.csv", "about": "ablation.json", "tables": "tables.csv", "agents": "agents.csv"}
-        return _read_ablation_files(stem, {k: stem / v for k, v in names.items()})
-    names = {"": ".csv", "about": ".json", "tables": "-tables.csv", "agents": "-agents.csv"}
-    return _read_ablation_files(stem, {k: stem.with_name(stem.name + v) for k, v in names.items()})
-
-
-def _read_ablation_files(stem: Path, files: dict[str, Path]) -> MeasuredAblation:
+    files = _ablation_files(stem)
     try:
-        claims = pd.read_csv(files[""])
+        claims = pd.read_csv(files["claims"])
         about = json.loads(files["about"].read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise UserError(f"cannot read the ablation {stem}: {exc}; copy it from its results folder first") from None
     missing = [c for c in ("row", "claim", "metric", "ours", "p_value", "verdict") if c not in claims]
     if missing:
-        raise UserError(f"{files['']} is not an ablation table (no {', '.join(missing)}); copy ablation.csv there")
+        raise UserError(
+            f"{files['claims']} is not an ablation table (no {', '.join(missing)}); copy ablation.csv there"
+        )
     pairs = claims["ours"].astype(str).str.replace(",", "").str.split(" / ", expand=True)
     if pairs.shape[1] == 2:
         claims["first"] = pd.to_numeric(pairs[0], errors="coerce")

@@ -447,6 +447,10 @@ class ExperimentJob:
     def folder(self) -> Path:
         return Path(self.out_dir) if self.out_dir is not None else default_results_dir(self.module.NAME, self.scale)
 
+    def condition_set(self) -> tuple[list[Any], Path]:
+        """The experiment's conditions at its scale, and its folder: what the engine trains (and describes)."""
+        return self.scale.configure(self.module.conditions(self.scale)), self.folder
+
 
 def run_experiments(
     jobs: Sequence[ExperimentJob], *, progress: bool = True, on_result: Callable[[Reproduction], None] | None = None
@@ -459,7 +463,7 @@ def run_experiments(
     """
     from hrl_teach.experiments.engine import train_condition_sets
 
-    sets = [(job.scale.configure(job.module.conditions(job.scale)), job.folder) for job in jobs]
+    sets = [job.condition_set() for job in jobs]
     trained = train_condition_sets(sets, progress=progress)
     results = []
     for job, (conditions, folder), runs in zip(jobs, sets, trained, strict=True):
