@@ -33,6 +33,12 @@ def main(argv: list[str] | None = None) -> int:
     except UserError as exc:
         print(f"join_ablations: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # --out where nothing can be written
+        print(
+            f"join_ablations: error: cannot write {exc.filename!r} ({exc.strerror}); choose another --out",
+            file=sys.stderr,
+        )
+        return 2
     print(joined.provenance())
     print(joined.summary().to_string())
     print(f"written: {args.out}.csv, .md, .json, -tables.csv, -agents.csv")

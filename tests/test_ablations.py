@@ -453,3 +453,21 @@ def test_a_results_folder_reads_as_an_ablation_stem(tmp_path):
         (run / name).write_bytes(stem.with_name(stem.name + suffix).read_bytes())
     a, b = read_ablation(run), read_ablation(stem)
     assert a.claims.equals(b.claims) and a.tables.equals(b.tables) and a.agents.equals(b.agents) and a.about == b.about
+
+
+def test_the_join_script_ends_bad_input_in_one_line_and_exit_2(tmp_path, capsys):
+    import importlib.util
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("join_ablations", root / "scripts" / "join_ablations.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    part = str(root / "chapters" / "ablations" / "exp1-one-room-paths-small_obstacles-amd")
+    (tmp_path / "file").write_text("")  # --out inside a file: nothing can be written there
+    for args in (["--seeds", "0", "--out", str(tmp_path / "file" / "j"), part],
+                 ["--seeds", "0", "9", "--out", str(tmp_path / "j"), part],
+                 ["--seeds", "0", "--out", str(tmp_path / "j"), str(tmp_path / "nowhere")]):  # fmt: skip
+        assert script.main(args) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("join_ablations: error: ") and err.count("\n") == 1 and "Traceback" not in err
+    assert not (tmp_path / "j.csv").exists()
